@@ -1,0 +1,5 @@
+"""``python -m hbvs``."""
+
+from hbvs.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,276 @@
+"""The ``hbvs`` command.
+
+Errors a user can cause end in one line on stderr and a non-zero exit status, never a traceback:
+2 for a malformed command line, 1 for anything else (a bad file or value, an unusable image).
+``hbvs simulate`` exits 0 when the robot reached the target and 3 when the run ended without it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from datetime import datetime
+from pathlib import Path
+from typing import Any, NoReturn
+
+from hbvs import __version__
+from hbvs.errors import ConfigError, HbvsError
+
+#: Exit status of a simulation that ran but did not reach the target.
+EXIT_NOT_REACHED = 3
+#: Options whose value is a comma-separated list of numbers that may start with a minus sign.
+_NUMBER_LIST_OPTIONS = ("--start",)
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def _join_negative_values(argv: Sequence[str]) -> list[str]:
+    """Let ``--start -0.1,-0.4,20`` through: argparse would take ``-0.1,...`` for an option."""
+    out: list[str] = []
+    it = iter(argv)
+    for token in it:
+        if token in _NUMBER_LIST_OPTIONS:
+            value = next(it, None)
+            out.append(token if value is None else f"{token}={value}")
+        else:
+            out.append(token)
+    return out
+
+
+def parse_start(text: str) -> dict[str, float]:
+    """``"X,Z,PHI_DEG"`` (metres, metres, degrees) -> the ``[start]`` table."""
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        values = []
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(
+            f"--start needs three numbers X,Z,PHI_DEG (metres, metres, degrees), got {text!r}"
+        )
+    return dict(zip(("x_m", "z_m", "phi_deg"), values, strict=True))
+
+
+def _positive(kind: type) -> Any:
+    def convert(text: str) -> Any:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not value > 0 or (isinstance(value, float) and not math.isfinite(value)):
+            raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
+        return value
+
+    return convert
+
+
+def _non_negative(kind: type) -> Any:
+    def convert(text: str) -> Any:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not value >= 0 or (isinstance(value, float) and not math.isfinite(value)):
+            raise argparse.ArgumentTypeError(f"must be zero or more, got {text!r}")
+        return value
+
+    return convert
+
+
+def _new_run_dir(command: str) -> Path:
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    base = Path("runs") / f"{command}-{stamp}"
+    candidate, n = base, 1
+    while candidate.exists():
+        n += 1
+        candidate = base.with_name(f"{base.name}-{n}")
+    return candidate
+
+
+def _prepare_out_dir(out: Path | None, command: str, overwrite: bool) -> Path:
+    out = _new_run_dir(command) if out is None else out
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"output path {out} exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not overwrite:
+        raise ConfigError(
+            f"output folder {out} is not empty: choose another --out or add --overwrite"
+        )
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"cannot create the output folder {out}: {exc.strerror}") from None
+    return out
+
+
+def _simulate_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The config tables the simulate flags set (only flags that were given)."""
+    o: dict[str, Any] = {}
+
+    def put(path: str, value: Any) -> None:
+        if value is None:
+            return
+        node = o
+        *heads, last = path.split(".")
+        for h in heads:
+            node = node.setdefault(h, {})
+        node[last] = value
+
+    put("start", args.start)
+    put("controller.name", args.controller)
+    put("controller.seed.k13", args.k13)
+    put("controller.seed.k33", args.k33)
+    put("controller.seed.t1_s", args.t1)
+    put("controller.seed.t2_s", args.t2)
+    put("controller.seed.psi_rate", args.psi_rate)
+    put("controller.seed.wall_distance_estimate_m", args.wall_estimate)
+    put("scene.wall_distance_m", args.wall_distance)
+    put("loop.rate_hz", args.rate)
+    put("loop.delay_samples", args.delay)
+    put("loop.duration_s", args.duration)
+    put("noise.homography_px", args.noise_h)
+    put("noise.epipole_px", args.noise_epipole)
+    put("random_seed", args.seed)
+    return o
+
+
+def _print_summary(s: dict[str, Any], out: Path) -> None:
+    st = s["start"]
+    fp, fe = s["final_pose"], s["final_error"]
+    case = f", case {s['case']}" if s.get("case") else ""
+    print(
+        f"{s['controller']} controller, {s['fidelity']} fidelity, {s['rate_hz']:g} Hz, "
+        f"delay {s['delay_samples']} sample(s)"
+    )
+    print(f"start  ({st['x_m']:.3f} m, {st['z_m']:.3f} m, {st['phi_deg']:.1f} deg){case}")
+    print(
+        f"ended  {s['stop_reason']} after {s['sim_time_s']:.1f} s ({s['iterations']} steps): "
+        f"{s['message']}"
+    )
+    verdict = "target reached" if s["reached_target"] else "target NOT reached"
+    print(
+        f"final  ({fp['x_m']:.4f} m, {fp['z_m']:.4f} m, {fp['phi_deg']:.3f} deg); error "
+        f"{fe['position_m'] * 1000:.2f} mm, {fe['heading_deg']:.3f} deg: {verdict}"
+    )
+    print(f"run folder: {out}")
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """``hbvs simulate``."""
+    from hbvs.config import resolve_config
+    from hbvs.sim.run import simulate
+
+    config = resolve_config(args.config, _simulate_overrides(args))
+    out = _prepare_out_dir(args.out, "simulate", args.overwrite)
+    summary = simulate(config, out, figures=not args.no_figures)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        _print_summary(summary, out)
+    return 0 if summary["reached_target"] else EXIT_NOT_REACHED
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    """``hbvs plot``: redraw the figures of a run folder."""
+    from hbvs.report import make_figures
+
+    for path in make_figures(args.run_dir):
+        print(path)
+    return 0
+
+
+def cmd_config(args: argparse.Namespace) -> int:
+    """``hbvs config``: print the default (or a file's resolved) configuration as TOML."""
+    from hbvs.config import dump_config, resolve_config
+
+    print(dump_config(resolve_config(args.config)), end="")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``hbvs`` argument parser."""
+    parser = _Parser(prog="hbvs", description=__doc__.splitlines()[0] if __doc__ else None)
+    parser.add_argument("--version", action="version", version=f"hbvs {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    sim = sub.add_parser(
+        "simulate",
+        help="simulate a homing run and write its log, figures and summary",
+        description="Simulate a homing run. Defaults: the report's start (0.12 m, -0.40 m, "
+        "20 deg), wall 0.5 m ahead of the target, 640x480 camera with a 60 deg horizontal "
+        "field of view, seed controller. Exit status 0: target reached; 3: not reached.",
+    )
+    sim.add_argument("--config", type=Path, help="TOML file with any part of the configuration")
+    sim.add_argument(
+        "--start", type=parse_start, metavar="X,Z,PHI_DEG", help="start pose (m, m, deg)"
+    )
+    sim.add_argument("--controller", choices=["seed"], help="controller (default: seed)")
+    sim.add_argument("--k13", type=_positive(float), help="gain on h13 (default 4)")
+    sim.add_argument("--k33", type=_positive(float), help="gain on h33 (default 2)")
+    sim.add_argument("--t1", type=_positive(float), metavar="SECONDS", help="T1 (default 10 s)")
+    sim.add_argument("--t2", type=_positive(float), metavar="SECONDS", help="T2 (default 30 s)")
+    sim.add_argument("--psi-rate", choices=["model", "difference"], help="how dpsi/dt is had")
+    sim.add_argument(
+        "--wall-distance", type=_positive(float), metavar="M", help="true wall distance (sim)"
+    )
+    sim.add_argument(
+        "--wall-estimate",
+        type=_positive(float),
+        metavar="M",
+        help="the controller's estimate of the wall distance",
+    )
+    sim.add_argument("--rate", type=_positive(float), metavar="HZ", help="loop rate (default 10)")
+    sim.add_argument(
+        "--delay", type=_non_negative(int), metavar="SAMPLES", help="command delay (default 1)"
+    )
+    sim.add_argument(
+        "--duration", type=_positive(float), metavar="SECONDS", help="time limit (default 60)"
+    )
+    sim.add_argument(
+        "--noise-h", type=_non_negative(float), metavar="PX", help="homography corner noise"
+    )
+    sim.add_argument(
+        "--noise-epipole", type=_non_negative(float), metavar="PX", help="epipole noise"
+    )
+    sim.add_argument("--seed", type=_non_negative(int), help="random seed (default 0)")
+    sim.add_argument("--out", type=Path, help="run folder (default runs/simulate-DATE-TIME)")
+    sim.add_argument("--overwrite", action="store_true", help="reuse a non-empty --out folder")
+    sim.add_argument("--no-figures", action="store_true", help="skip the figures")
+    sim.add_argument("--json", action="store_true", help="print summary.json instead of text")
+    sim.set_defaults(func=cmd_simulate)
+
+    config = sub.add_parser(
+        "config", help="print the configuration (defaults, or a file's, resolved) as TOML"
+    )
+    config.add_argument("--config", type=Path, help="TOML file to resolve and check")
+    config.set_defaults(func=cmd_config)
+
+    plot = sub.add_parser("plot", help="redraw the figures of a run folder")
+    plot.add_argument("run_dir", type=Path, help="a folder written by simulate or run")
+    plot.set_defaults(func=cmd_plot)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``hbvs`` command; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(_join_negative_values(sys.argv[1:] if argv is None else argv))
+    try:
+        return int(args.func(args))
+    except HbvsError as exc:
+        print(f"hbvs {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"hbvs {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,75 @@
+"""What every controller returns, and the interface the loop relies on."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import Protocol
+
+from hbvs.measurement import Measurement
+
+
+class Status(StrEnum):
+    """Controller state after one update."""
+
+    RUNNING = "running"
+    """Moving towards the target."""
+    HOLD = "hold"
+    """Standing still this step (no usable measurement); the run goes on."""
+    CONVERGED = "converged"
+    """The stop rule fired: the outputs are at their goal. The run ends."""
+    AT_TARGET = "at target"
+    """Already at the target at the start: nothing to do. The run ends."""
+    FAILED = "failed"
+    """The controller cannot go on (e.g. undefined epipoles at the start). The run ends."""
+
+    @property
+    def terminal(self) -> bool:
+        """Whether this status ends the run."""
+        return self in (Status.CONVERGED, Status.AT_TARGET, Status.FAILED)
+
+
+@dataclass(frozen=True)
+class Command:
+    """Velocity command of one step.
+
+    Attributes
+    ----------
+    v : float
+        Linear velocity, m/s, positive forward along the optical axis.
+    w : float
+        Angular velocity, rad/s, positive counter-clockwise seen from above.
+    status : Status
+        What the controller is doing.
+    message : str
+        Human-readable detail, for HOLD, AT_TARGET, FAILED and CONVERGED.
+    telemetry : Mapping[str, float]
+        Controller-specific values for the log (references, errors, phase), keyed by the names
+        in the controller's ``telemetry_fields``.
+    """
+
+    v: float
+    w: float
+    status: Status = Status.RUNNING
+    message: str = ""
+    telemetry: Mapping[str, float] = field(default_factory=dict)
+
+    @classmethod
+    def stop(cls, status: Status, message: str, **telemetry: float) -> Command:
+        """A zero-velocity command with a status and a reason."""
+        return cls(0.0, 0.0, status, message, telemetry)
+
+
+class Controller(Protocol):
+    """A controller maps measurements to commands; it keeps whatever state it needs."""
+
+    name: str
+    telemetry_fields: tuple[str, ...]
+
+    def reset(self) -> None:
+        """Forget all state: the next update starts a new run."""
+
+    def update(self, measurement: Measurement) -> Command:
+        """Command for the measurement of this step (``measurement.t`` is its time)."""
+        ...

@@ -1,0 +1,33 @@
+"""One exception hierarchy for the whole library.
+
+Every error a user can cause (a bad file, a bad value, an image the estimator cannot use, a
+robot link that fails) is an :class:`HbvsError` whose message says what went wrong and what to
+do. The command-line interface prints such a message on one line and exits non-zero; it never
+shows a traceback for them.
+"""
+
+from __future__ import annotations
+
+
+class HbvsError(Exception):
+    """Base class of every error hbvs raises on purpose."""
+
+
+class ConfigError(HbvsError, ValueError):
+    """A configuration value, file or command-line option is missing, malformed or out of range."""
+
+
+class InputError(HbvsError):
+    """An input file is missing, unreadable, or not of the expected kind."""
+
+
+class GeometryError(HbvsError, ValueError):
+    """Arrays of the wrong shape, or a geometric quantity that is undefined for the input."""
+
+
+class EstimationError(HbvsError):
+    """The vision front end could not produce a usable estimate (few matches, degenerate fit)."""
+
+
+class RobotError(HbvsError):
+    """The robot link failed: port missing, vanished, or the robot answered unexpectedly."""

@@ -1,0 +1,160 @@
+"""The loop every run goes through: sensor -> controller -> drive, observed by the log.
+
+Time is explicit: step ``k`` happens at ``t = k * period_s``; the command computed at step ``k``
+reaches the wheels at step ``k + delay_samples`` (the robot stands still until the first one
+arrives) and is held for one period.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+from hbvs.control.base import Command, Controller, Status
+from hbvs.geometry import Pose
+from hbvs.measurement import Measurement
+from hbvs.runlog import RunLog
+
+
+class Sensor(Protocol):
+    """Anything that turns the world (or a camera) into a measurement at time ``t``."""
+
+    def measure(self, t: float) -> Measurement:
+        """The measurement of this step."""
+        ...
+
+
+class Drive(Protocol):
+    """Anything that moves a robot: the simulator's unicycle, an e-puck, a dry run."""
+
+    def limit(self, v: float, w: float) -> tuple[float, float]:
+        """The command the robot can carry out."""
+        ...
+
+    def apply(self, v: float, w: float, dt: float) -> None:
+        """Drive at ``(v, w)`` for the next ``dt`` seconds."""
+        ...
+
+    def stop(self) -> None:
+        """Stop the robot now."""
+        ...
+
+    def truth(self) -> Pose | None:
+        """The true pose where known (simulation), else ``None``."""
+        ...
+
+
+@dataclass(frozen=True)
+class LoopTiming:
+    """Timing of a run.
+
+    Attributes
+    ----------
+    period_s : float
+        Sample period, seconds.
+    delay_samples : int
+        Commands reach the wheels this many samples after they are computed.
+    duration_s : float
+        The run ends at this time if nothing else ended it.
+    lost_timeout_s : float
+        The run ends with ``target lost`` after this long without a valid measurement.
+    """
+
+    period_s: float = 0.1
+    delay_samples: int = 1
+    duration_s: float = 60.0
+    lost_timeout_s: float = 2.0
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """How a run ended.
+
+    Attributes
+    ----------
+    iterations : int
+        Steps taken (measurements processed).
+    t_end_s : float
+        Time of the last step, seconds.
+    stop_reason : str
+        One of ``converged``, ``at target``, ``failed``, ``target lost``, ``time limit``,
+        ``interrupted``.
+    message : str
+        Detail for the user.
+    last_command : Command or None
+        The controller's last command.
+    """
+
+    iterations: int
+    t_end_s: float
+    stop_reason: str
+    message: str
+    last_command: Command | None
+
+
+_REASONS = {Status.CONVERGED: "converged", Status.AT_TARGET: "at target", Status.FAILED: "failed"}
+
+
+def run_loop(
+    sensor: Sensor,
+    controller: Controller,
+    drive: Drive,
+    timing: LoopTiming,
+    log: RunLog | None = None,
+    on_step: Callable[[int, float, Command], None] | None = None,
+) -> RunResult:
+    """Run until the controller ends the run, the target is lost, or time runs out.
+
+    The drive is stopped however the loop ends, including on an exception (which propagates)
+    and on Ctrl-C (which ends the run with ``interrupted``).
+    """
+    dt = timing.period_s
+    pending: deque[tuple[float, float]] = deque([(0.0, 0.0)] * timing.delay_samples)
+    lost_since: float | None = None
+    command: Command | None = None
+    k, t = 0, 0.0
+    try:
+        while True:
+            t = k * dt
+            if t > timing.duration_s + 1e-9:
+                return RunResult(
+                    k,
+                    t - dt,
+                    "time limit",
+                    f"no convergence within {timing.duration_s:g} s",
+                    command,
+                )
+            m = sensor.measure(t)
+            command = controller.update(m)
+            moving = command.status is Status.RUNNING
+            commanded = drive.limit(command.v, command.w) if moving else (0.0, 0.0)
+            pending.append(commanded)
+            applied = pending.popleft()
+            if not moving:
+                pending = deque([(0.0, 0.0)] * timing.delay_samples)
+                applied = (0.0, 0.0)
+            if log is not None:
+                log.record(k, t, drive.truth(), m, command, commanded, applied)
+            if on_step is not None:
+                on_step(k, t, command)
+            if command.status.terminal:
+                drive.stop()
+                return RunResult(k + 1, t, _REASONS[command.status], command.message, command)
+            lost_since = None if m.valid else (t if lost_since is None else lost_since)
+            if lost_since is not None and t - lost_since >= timing.lost_timeout_s:
+                drive.stop()
+                return RunResult(
+                    k + 1,
+                    t,
+                    "target lost",
+                    f"no valid measurement for {t - lost_since:.3g} s: {m.reason}",
+                    command,
+                )
+            drive.apply(*applied, dt)
+            k += 1
+    except KeyboardInterrupt:
+        return RunResult(k, t, "interrupted", "interrupted by the user (Ctrl-C)", command)
+    finally:
+        drive.stop()

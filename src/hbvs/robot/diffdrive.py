@@ -1,0 +1,90 @@
+"""Differential-drive geometry: (v, w) to wheel speeds and back, and the wheel-speed limit."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from hbvs.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class DiffDrive:
+    """Geometry and limits of a two-wheeled differential-drive robot.
+
+    The defaults are the e-puck's: wheels of 20.5 mm radius 53 mm apart, stepper motors with
+    1000 steps per wheel revolution and at most 1000 steps/s (about 0.129 m/s at the wheel).
+
+    Attributes
+    ----------
+    wheel_radius_m : float
+        Wheel radius, metres.
+    axle_m : float
+        Distance between the wheel contact points, metres.
+    steps_per_rev : int
+        Motor steps per wheel revolution.
+    max_steps_per_s : float
+        Largest wheel speed the motors accept, steps/s (either sign).
+    """
+
+    wheel_radius_m: float = 0.0205
+    axle_m: float = 0.053
+    steps_per_rev: int = 1000
+    max_steps_per_s: float = 1000.0
+
+    def __post_init__(self) -> None:
+        for name in ("wheel_radius_m", "axle_m", "steps_per_rev", "max_steps_per_s"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"robot {name} must be positive, got {getattr(self, name)}")
+
+    @classmethod
+    def epuck1(cls) -> DiffDrive:
+        """The e-puck (version 1): 1000 steps/s at most."""
+        return cls()
+
+    @classmethod
+    def epuck2(cls) -> DiffDrive:
+        """The e-puck2: same mechanics; its firmware accepts up to 1100 steps/s."""
+        return cls(max_steps_per_s=1100.0)
+
+    @property
+    def metres_per_step(self) -> float:
+        """Wheel travel per motor step, metres."""
+        return 2.0 * math.pi * self.wheel_radius_m / self.steps_per_rev
+
+    @property
+    def max_wheel_speed(self) -> float:
+        """Largest wheel rim speed, m/s."""
+        return self.max_steps_per_s * self.metres_per_step
+
+    def wheel_speeds(self, v: float, w: float) -> tuple[float, float]:
+        """Left and right wheel rim speeds (m/s) for body velocities ``v`` (m/s), ``w`` (rad/s)."""
+        half = 0.5 * self.axle_m * w
+        return v - half, v + half
+
+    def body_velocity(self, left: float, right: float) -> tuple[float, float]:
+        """``(v, w)`` (m/s, rad/s) from left and right wheel rim speeds (m/s)."""
+        return 0.5 * (left + right), (right - left) / self.axle_m
+
+    def to_steps(self, v: float, w: float) -> tuple[float, float]:
+        """Left and right wheel speeds in steps/s for ``(v, w)``, not limited."""
+        left, right = self.wheel_speeds(v, w)
+        return left / self.metres_per_step, right / self.metres_per_step
+
+    def from_steps(self, left_steps: float, right_steps: float) -> tuple[float, float]:
+        """``(v, w)`` from wheel speeds in steps/s."""
+        return self.body_velocity(
+            left_steps * self.metres_per_step, right_steps * self.metres_per_step
+        )
+
+    def limit(self, v: float, w: float) -> tuple[float, float]:
+        """Scale ``(v, w)`` down so that neither wheel exceeds its limit, keeping the curvature.
+
+        Both wheels are scaled by the same factor, so ``w / v`` (the path's curvature) and the
+        direction of motion are kept; a command within the limits is returned unchanged.
+        """
+        left, right = self.wheel_speeds(v, w)
+        ratio = max(abs(left), abs(right)) / self.max_wheel_speed
+        if ratio <= 1.0 or not math.isfinite(ratio):
+            return (v, w) if math.isfinite(ratio) else (0.0, 0.0)
+        return v / ratio, w / ratio

@@ -1,0 +1,1 @@
+"""Simulation: a virtual world (scene, camera, robot pose), its sensors and its drive."""

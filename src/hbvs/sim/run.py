@@ -1,0 +1,118 @@
+"""``hbvs simulate`` as a library call: build the world from a config, run, summarise."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hbvs.config import SimConfig, dump_config
+from hbvs.control.base import Command, Controller
+from hbvs.control.seed import SeedController
+from hbvs.errors import ConfigError
+from hbvs.geometry import Pose, wrap_angle
+from hbvs.loop import RunResult, run_loop
+from hbvs.runlog import RunLog
+from hbvs.sim.model import ModelSensor
+from hbvs.sim.world import SimDrive, World, visibility_problem
+
+
+def build_controller(config: SimConfig, alpha_x: float) -> Controller:
+    """The controller the config names."""
+    if config.controller.name == "seed":
+        return SeedController(config.controller.seed, alpha_x)
+    raise ConfigError(f"unknown controller {config.controller.name!r}; choose: seed")
+
+
+def pose_error(pose: Pose) -> tuple[float, float]:
+    """Distance (m) and absolute heading error (deg) of a pose from the target ``(0, 0, 0)``."""
+    return math.hypot(pose.x, pose.z), abs(math.degrees(float(wrap_angle(pose.phi))))
+
+
+def summarise(
+    config: SimConfig, result: RunResult, final: Pose, case: int, wall_s: float
+) -> dict[str, Any]:
+    """The ``summary.json`` of a simulated run."""
+    pos_err, head_err = pose_error(final)
+    reached = pos_err <= config.success.position_m and head_err <= config.success.heading_deg
+    return {
+        "converged": result.stop_reason in ("converged", "at target"),
+        "reached_target": reached,
+        "stop_reason": result.stop_reason,
+        "message": result.message,
+        "controller": config.controller.name,
+        "fidelity": config.fidelity,
+        "case": case or None,
+        "iterations": result.iterations,
+        "sim_time_s": result.t_end_s,
+        "rate_hz": config.loop.rate_hz,
+        "delay_samples": config.loop.delay_samples,
+        "start": config.start.model_dump(),
+        "final_pose": {
+            "x_m": final.x,
+            "z_m": final.z,
+            "phi_deg": math.degrees(final.phi),
+        },
+        "final_error": {"position_m": pos_err, "heading_deg": head_err},
+        "success_tolerance": config.success.model_dump(),
+        "wall_time_s": wall_s,
+        "steps_per_s": result.iterations / wall_s if wall_s > 0 else None,
+    }
+
+
+def simulate(
+    config: SimConfig,
+    out_dir: Path | None = None,
+    *,
+    figures: bool = True,
+    on_step: Callable[[int, float, Command], None] | None = None,
+) -> dict[str, Any]:
+    """Run one simulation; with ``out_dir``, write its run folder.
+
+    The run folder holds ``config.toml`` (the resolved configuration), ``log.csv`` (one row a
+    step, written as the run goes), ``summary.json`` and, with ``figures``, the plots.
+
+    Returns
+    -------
+    dict
+        The summary (as written to ``summary.json``).
+
+    Raises
+    ------
+    ConfigError
+        The start pose cannot see the wall at all.
+    """
+    camera = config.camera.camera()
+    world = World(camera, config.scene.wall(), config.start.pose())
+    if problem := visibility_problem(world.start, world.wall):
+        raise ConfigError(f"the start pose cannot see the wall ({problem}): choose another start")
+    rng = np.random.default_rng(config.random_seed)
+    sensor = ModelSensor(world, config.noise.homography_px, config.noise.epipole_px, rng)
+    controller = build_controller(config, camera.alpha_x)
+    drive = SimDrive(world, config.robot.drive())
+    log = None
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "config.toml").write_text(dump_config(config), encoding="utf-8")
+        log = RunLog(out_dir / "log.csv", controller.telemetry_fields)
+    started = time.perf_counter()
+    try:
+        result = run_loop(sensor, controller, drive, config.loop.timing(), log, on_step)
+    finally:
+        if log is not None:
+            log.close()
+    wall_s = time.perf_counter() - started
+    summary = summarise(config, result, world.pose, getattr(controller, "case", 0), wall_s)
+    if out_dir is not None:
+        if figures:
+            from hbvs.report import make_figures
+
+            summary["figures"] = [p.name for p in make_figures(out_dir)]
+        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", "utf-8")
+    return summary

@@ -1,0 +1,139 @@
+"""The virtual world the simulator's sensor and drive share: scene, camera, robot pose."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hbvs.camera import Camera
+from hbvs.errors import ConfigError
+from hbvs.geometry import Pose, homography_from_pose, plane_normal, rotation
+from hbvs.robot.diffdrive import DiffDrive
+from hbvs.robot.unicycle import integrate_unicycle
+
+
+@dataclass(frozen=True)
+class Wall:
+    """A flat, textured wall: the plane ``n . X = d`` in the target frame.
+
+    Attributes
+    ----------
+    distance_m : float
+        Distance ``d`` of the plane from the target camera centre, metres.
+    tilt_rad : float
+        Turn of the wall about the vertical axis, radians; its normal is
+        ``(sin(tilt), 0, cos(tilt))``. 0 faces the target camera squarely.
+    width_m, height_m : float
+        Extent of the wall around the point where the target's optical axis meets it.
+    """
+
+    distance_m: float = 0.5
+    tilt_rad: float = 0.0
+    width_m: float = 1.2
+    height_m: float = 0.8
+
+    def __post_init__(self) -> None:
+        if self.distance_m <= 0:
+            raise ConfigError(f"wall distance must be positive, got {self.distance_m} m")
+        if abs(self.tilt_rad) >= math.radians(80):
+            raise ConfigError("wall tilt must be within +-80 degrees")
+
+    @property
+    def normal(self) -> np.ndarray:
+        """Unit normal in the target frame."""
+        return plane_normal(self.tilt_rad)
+
+    @property
+    def centre(self) -> np.ndarray:
+        """Where the target camera's optical axis meets the wall, target frame, metres."""
+        return np.array([0.0, 0.0, self.distance_m / self.normal[2]])
+
+    @property
+    def horizontal_axis(self) -> np.ndarray:
+        """Unit vector along the wall, in the x-z plane, target frame."""
+        n = self.normal
+        return np.array([n[2], 0.0, -n[0]])
+
+    def ends_xz(self) -> np.ndarray:
+        """The wall's two ends seen from above, ``[[x, z], [x, z]]`` metres (for plots)."""
+        half = 0.5 * self.width_m * self.horizontal_axis
+        ends = np.array([self.centre - half, self.centre + half])
+        return ends[:, [0, 2]]
+
+
+def visibility_problem(pose: Pose, wall: Wall) -> str:
+    """Why a camera at ``pose`` cannot see the wall at all, or ``""`` if it is in front of it."""
+    p = np.array([pose.x, 0.0, pose.z])
+    if float(wall.normal @ p) >= wall.distance_m:
+        return "the camera is at or beyond the wall"
+    depth = float((rotation(pose.phi) @ (wall.centre - p))[2])
+    if depth <= 0.0:
+        return "the target is behind the camera"
+    return ""
+
+
+class World:
+    """Scene, camera and the robot's true pose (the only mutable part) at simulated time ``t``.
+
+    Parameters
+    ----------
+    camera : Camera
+        The robot's camera (intrinsics as the world renders them).
+    wall : Wall
+        The scene plane.
+    start : Pose
+        Initial robot pose.
+    """
+
+    def __init__(self, camera: Camera, wall: Wall, start: Pose) -> None:
+        self.camera = camera
+        self.wall = wall
+        self.start = start
+        self.pose = start
+        self.t = 0.0
+
+    def homography(self, pose: Pose | None = None) -> np.ndarray:
+        """Exact pixel homography ``H_cur_from_target`` at ``pose`` (default: the current one)."""
+        return homography_from_pose(
+            self.pose if pose is None else pose,
+            self.camera.K,
+            self.wall.distance_m,
+            self.wall.normal,
+        )
+
+
+class SimDrive:
+    """The simulator's drive: the unicycle moves the world's pose, within wheel limits.
+
+    Parameters
+    ----------
+    world : World
+        The world whose pose the drive moves.
+    robot : DiffDrive
+        Wheel geometry and limits.
+    """
+
+    def __init__(self, world: World, robot: DiffDrive) -> None:
+        self.world = world
+        self.robot = robot
+        self.stopped = False
+
+    def limit(self, v: float, w: float) -> tuple[float, float]:
+        """The command the wheels can carry out (curvature kept)."""
+        return self.robot.limit(v, w)
+
+    def apply(self, v: float, w: float, dt: float) -> None:
+        """Drive at ``(v, w)`` for ``dt`` seconds (exact arc)."""
+        self.world.pose = integrate_unicycle(self.world.pose, v, w, dt)
+        self.world.t += dt
+        self.stopped = v == 0.0 and w == 0.0
+
+    def stop(self) -> None:
+        """Stop the robot."""
+        self.stopped = True
+
+    def truth(self) -> Pose:
+        """The true pose, for the log."""
+        return self.world.pose

@@ -1,0 +1,1 @@
+"""Vision front end: features, matching, homography, epipoles, estimator."""

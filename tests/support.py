@@ -1,0 +1,16 @@
+"""Constants the tests share (the conventions page's check setup, data locations)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+#: The project root (the folder holding pyproject.toml).
+ROOT = Path(__file__).resolve().parents[1]
+#: ``../shared/data`` relative to the project root, unless HBVS_SHARED_DATA says otherwise.
+SHARED_DATA = Path(os.environ.get("HBVS_SHARED_DATA", ROOT.parent / "shared" / "data"))
+
+#: The conventions page: alpha = 500 px, principal point at the origin, wall 0.5 m ahead.
+ALPHA = 500.0
+WALL_D = 0.5
+NZ_OVER_DPI = -1.0 / WALL_D
