@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from hbvs import __version__
-from hbvs.errors import ConfigError, HbvsError
+from hbvs.errors import ConfigError, HbvsError, InputError
 
 #: Exit status of a simulation that ran but did not reach the target.
 EXIT_NOT_REACHED = 3
@@ -186,6 +186,169 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _finite_or_none(value: float) -> float | None:
+    return float(value) if value is not None and math.isfinite(value) else None
+
+
+def estimate_report(est: Any, camera: Any, calibrated: bool, source: str) -> dict[str, Any]:
+    """The JSON document of ``hbvs estimate`` for one estimate."""
+    m = est.measurement
+    reasons: dict[str, str] = {}
+    doc: dict[str, Any] = {
+        "valid": m.valid,
+        "H_pixels": est.H_pixels.tolist() if est.H_pixels is not None else None,
+        "matches": est.fit.matches if est.fit is not None else len(est.matches or ()),
+        "inliers": est.fit.n_inliers if est.fit is not None else 0,
+        "inlier_ratio": est.fit.inlier_ratio if est.fit is not None else 0.0,
+        "rms_px": est.fit.rms_px if est.fit is not None else None,
+        "h13": _finite_or_none(m.h13),
+        "h33": _finite_or_none(m.h33),
+        "principal_point": list(camera.principal_point),
+        "epipoles_source": source if calibrated else None,
+    }
+    if not calibrated:
+        why = "needs --calibration (the intrinsics)"
+        for key in ("e_cx", "e_tx", "psi_deg", "pose_scaled", "wall_tilt_deg"):
+            doc[key] = None
+            reasons[key] = why
+    else:
+        for key, value in (("e_cx", m.e_cx), ("e_tx", m.e_tx), ("psi_deg", math.degrees(m.psi))):
+            doc[key] = _finite_or_none(value)
+            if doc[key] is None:
+                reasons[key] = m.epipole_reason or "undefined"
+        ps = m.pose_scaled
+        doc["pose_scaled"] = (
+            {"x_over_d": ps.x_over_d, "z_over_d": ps.z_over_d, "phi_deg": math.degrees(ps.phi)}
+            if ps is not None
+            else None
+        )
+        if ps is None:
+            reasons["pose_scaled"] = m.reason or "undefined"
+        doc["wall_tilt_deg"] = math.degrees(est.wall_tilt) if est.wall_tilt is not None else None
+    doc["reasons"] = reasons
+    return doc
+
+
+def cmd_estimate(args: argparse.Namespace) -> int:
+    """``hbvs estimate``."""
+    import cv2
+
+    from hbvs.camera import Camera, load_camera
+    from hbvs.imageio import read_image
+    from hbvs.vision.draw import draw_estimate
+    from hbvs.vision.estimator import EstimatorParams, estimate_pair
+    from hbvs.vision.features import FeatureParams
+
+    target = read_image(args.target)
+    current = read_image(args.current)
+    calibrated = args.calibration is not None
+    if calibrated:
+        camera = load_camera(args.calibration)
+        camera.check_image_size(target.shape[1], target.shape[0], "target image")
+    else:
+        if target.shape[:2] != current.shape[:2]:
+            raise InputError(
+                f"the images differ in size ({target.shape[1]}x{target.shape[0]} and "
+                f"{current.shape[1]}x{current.shape[0]}): use images of one camera"
+            )
+        camera = Camera.from_fov(target.shape[1], target.shape[0], 60.0)
+    params = EstimatorParams(
+        features=FeatureParams(detector=args.detector),
+        epipoles=args.epipoles if calibrated else "homography",
+        refine_passes=args.refine,
+        wall_tilt_deg=args.wall_tilt,
+    )
+    est = estimate_pair(target, current, camera, params)
+    doc = estimate_report(est, camera, calibrated, args.epipoles)
+    if args.draw is not None:
+        picture = draw_estimate(
+            target,
+            current,
+            est.matches,
+            est.fit.inliers if est.fit else None,
+            est.H_pixels,
+            camera.corners(),
+        )
+        if not cv2.imwrite(str(args.draw), picture):
+            raise InputError(f"cannot write the drawing to {args.draw}")
+        doc["drawing"] = str(args.draw)
+    if args.json:
+        print(json.dumps(doc, indent=2))
+    else:
+        _print_estimate(doc)
+    return 0
+
+
+def _print_estimate(doc: dict[str, Any]) -> None:
+    print(
+        f"matches {doc['matches']}, inliers {doc['inliers']} ({doc['inlier_ratio']:.0%}), "
+        f"RMS {doc['rms_px']:.2f} px"
+    )
+    print(f"h13 {doc['h13']:.3f} px, h33 {doc['h33']:.5f}")
+    for key, unit in (("e_cx", " px"), ("e_tx", " px"), ("psi_deg", " deg")):
+        value = doc[key]
+        shown = f"{value:.3f}{unit}" if value is not None else f"- ({doc['reasons'][key]})"
+        print(f"{key} {shown}")
+    ps = doc["pose_scaled"]
+    if ps is not None:
+        print(
+            f"pose / d: x {ps['x_over_d']:.4f}, z {ps['z_over_d']:.4f}, phi {ps['phi_deg']:.3f} deg"
+            f" (wall turned {doc['wall_tilt_deg']:.1f} deg)"
+        )
+    if "drawing" in doc:
+        print(f"drawing: {doc['drawing']}")
+
+
+def parse_board(text: str) -> tuple[int, int]:
+    """``"9x6"`` -> ``(9, 6)`` inner corners."""
+    parts = text.lower().split("x")
+    try:
+        cols, rows = (int(p) for p in parts)
+    except ValueError:
+        cols = rows = 0
+    if len(parts) != 2 or cols < 2 or rows < 2:
+        raise argparse.ArgumentTypeError(
+            f"--board needs inner corners as COLSxROWS, e.g. 9x6, got {text!r}"
+        )
+    return cols, rows
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    """``hbvs calibrate``."""
+    from hbvs.calibration import calibrate
+    from hbvs.camera import save_camera
+
+    result = calibrate(args.images, args.board, args.square, fix_aspect=args.fix_aspect)
+    save_camera(result.camera, args.out, args.format, {"avg_reprojection_error": result.rms_px})
+    cam = result.camera
+    doc = {
+        "out": str(args.out),
+        "rms_px": result.rms_px,
+        "fx": cam.K[0, 0],
+        "fy": cam.K[1, 1],
+        "cx": cam.K[0, 2],
+        "cy": cam.K[1, 2],
+        "distortion": cam.dist.tolist(),
+        "image_size": [cam.width, cam.height],
+        "per_view_px": result.per_view_px,
+        "board_not_found": result.not_found,
+    }
+    if args.json:
+        print(json.dumps(doc, indent=2))
+        return 0
+    print(f"views used {len(result.per_view_px)}, board not found in {len(result.not_found)}")
+    for name in result.not_found:
+        print(f"  not found: {name}")
+    print(f"RMS reprojection error {result.rms_px:.3f} px")
+    for name, err in result.per_view_px.items():
+        print(f"  {err:6.3f} px  {name}")
+    print(
+        f"fx {cam.K[0, 0]:.2f}, fy {cam.K[1, 1]:.2f}, cx {cam.K[0, 2]:.2f}, cy {cam.K[1, 2]:.2f} px"
+    )
+    print(f"written: {args.out}")
+    return 0
+
+
 def cmd_config(args: argparse.Namespace) -> int:
     """``hbvs config``: print the default (or a file's resolved) configuration as TOML."""
     from hbvs.config import dump_config, resolve_config
@@ -245,6 +408,62 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--no-figures", action="store_true", help="skip the figures")
     sim.add_argument("--json", action="store_true", help="print summary.json instead of text")
     sim.set_defaults(func=cmd_simulate)
+
+    est = sub.add_parser(
+        "estimate",
+        help="estimate the homography and epipoles between a target and a current image",
+        description="Match a current image against a target image: robust homography, h13 and "
+        "h33, and with a calibration the epipoles, psi and the pose up to the wall distance.",
+    )
+    est.add_argument("target", type=Path, help="the target image")
+    est.add_argument("current", type=Path, help="the current image")
+    est.add_argument("--calibration", type=Path, help="camera calibration (OpenCV or ROS YAML)")
+    est.add_argument(
+        "--epipoles",
+        choices=["homography", "fundamental", "rig"],
+        default="homography",
+        help="epipole source (default: homography)",
+    )
+    est.add_argument("--detector", choices=["sift", "orb"], default="sift")
+    est.add_argument(
+        "--refine",
+        type=_non_negative(int),
+        default=1,
+        metavar="N",
+        help="rectify-and-rematch passes (default 1: accurate on oblique views)",
+    )
+    est.add_argument(
+        "--wall-tilt",
+        type=float,
+        default=0.0,
+        metavar="DEG",
+        help="prior on the wall's turn about the vertical (default 0: facing the target)",
+    )
+    est.add_argument("--draw", type=Path, metavar="OUT.png", help="draw matches and outline")
+    est.add_argument("--json", action="store_true", help="print JSON")
+    est.set_defaults(func=cmd_estimate)
+
+    cal = sub.add_parser(
+        "calibrate",
+        help="calibrate a camera from chessboard views",
+        description="Intrinsic calibration (OpenCV calibrateCamera) from views of a chessboard.",
+    )
+    cal.add_argument("images", type=Path, nargs="+", help="views of the board")
+    cal.add_argument(
+        "--board",
+        type=parse_board,
+        required=True,
+        metavar="COLSxROWS",
+        help="inner corners, e.g. 9x6",
+    )
+    cal.add_argument(
+        "--square", type=_positive(float), required=True, metavar="M", help="square side, metres"
+    )
+    cal.add_argument("--out", type=Path, required=True, help="calibration file to write")
+    cal.add_argument("--format", choices=["opencv", "ros"], default="opencv")
+    cal.add_argument("--fix-aspect", action="store_true", help="keep fx / fy = 1")
+    cal.add_argument("--json", action="store_true", help="print JSON")
+    cal.set_defaults(func=cmd_calibrate)
 
     config = sub.add_parser(
         "config", help="print the configuration (defaults, or a file's, resolved) as TOML"

@@ -325,3 +325,35 @@ def transfer_points(H: np.ndarray, points: np.ndarray) -> np.ndarray:
         raise GeometryError(f"points must be an N x 2 array, got shape {pts.shape}")
     hom = np.column_stack([pts, np.ones(len(pts))]) @ check_matrix(H).T
     return hom[:, :2] / hom[:, 2:3]
+
+
+def normal_candidates(M: np.ndarray) -> list[tuple[float, float]]:
+    """The (up to two) planar-motion solutions ``(phi, n_x / n_z)`` of a Euclidean homography.
+
+    The x-z block of ``M - R(phi)`` has rank one, which gives
+    ``A cos(phi) + B sin(phi) = C`` with ``A = m11 + m33``, ``B = m13 - m31``,
+    ``C = 1 + m11 m33 - m13 m31``: two roots ``phi = atan2(B, A) +- acos(C / sqrt(A^2 + B^2))``.
+    Each root gives a normal ratio ``r = n_x / n_z``. The true normal stays the same as the robot
+    moves; the spurious one changes with the translation. Without translation (a pure turn)
+    the roots coincide and the normal is undefined: an empty list is returned.
+    """
+    M = check_matrix(M, "M")
+    A = M[0, 0] + M[2, 2]
+    B = M[0, 2] - M[2, 0]
+    C = 1.0 + M[0, 0] * M[2, 2] - M[0, 2] * M[2, 0]
+    rho = math.hypot(A, B)
+    if rho < 1e-12:
+        return []
+    ratio = C / rho
+    if ratio >= 1.0 - 1e-12:
+        return []
+    half = math.acos(max(-1.0, ratio))
+    base = math.atan2(B, A)
+    out = []
+    for phi in (base + half, base - half):
+        c, s = math.cos(phi), math.sin(phi)
+        # r = (m11 - c) / (m13 - s) = (m31 + s) / (m33 - c): use the better-conditioned pair
+        d1, d2 = M[0, 2] - s, M[2, 2] - c
+        r = (M[0, 0] - c) / d1 if abs(d1) >= abs(d2) else (M[2, 0] + s) / d2
+        out.append((float(wrap_angle(phi)), float(r)))
+    return out

@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Literal
+
+import cv2
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
 
 from hbvs.errors import EstimationError, GeometryError
+from hbvs.geometry import transfer_points
 
 
 def check_points(points: np.ndarray, name: str = "points") -> np.ndarray:
@@ -83,3 +89,127 @@ def fit_homography_dlt(src: np.ndarray, dst: np.ndarray, *, min_spread: float = 
     H = np.linalg.solve(Td, Hn @ Ts)
     H /= np.linalg.norm(H)
     return -H if H[2, 2] < 0 else H
+
+
+class HomographyParams(BaseModel):
+    """Robust homography fitting."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    method: Literal["magsac", "ransac"] = Field("magsac", description="OpenCV robust estimator")
+    threshold_px: float = Field(3.0, gt=0, description="inlier threshold, pixels")
+    confidence: float = Field(0.999, gt=0, lt=1)
+    max_iterations: int = Field(5000, ge=10)
+    min_inliers: int = Field(15, ge=4, description="fewer inliers than this: no estimate")
+    min_inlier_ratio: float = Field(0.1, ge=0, le=1, description="smallest inliers / matches")
+
+
+@dataclass(frozen=True)
+class HomographyFit:
+    """A robust homography and its quality.
+
+    Attributes
+    ----------
+    H : numpy.ndarray
+        Pixel homography ``H_cur_from_target`` with ``H[2, 2] = 1``.
+    inliers : numpy.ndarray
+        Boolean mask over the matches.
+    matches : int
+        Number of matches the fit was given.
+    rms_px : float
+        RMS transfer error of the inliers (target -> current), pixels.
+    """
+
+    H: np.ndarray
+    inliers: np.ndarray
+    matches: int
+    rms_px: float
+
+    @property
+    def n_inliers(self) -> int:
+        """Number of inliers."""
+        return int(self.inliers.sum())
+
+    @property
+    def inlier_ratio(self) -> float:
+        """Inliers over matches."""
+        return self.n_inliers / self.matches if self.matches else 0.0
+
+
+def transfer_errors(H: np.ndarray, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """Distance (pixels) between ``H src`` and ``dst`` for each correspondence."""
+    return np.linalg.norm(transfer_points(H, src) - dst, axis=1)
+
+
+def degeneracy(H: np.ndarray, points: np.ndarray, size: tuple[int, int]) -> str:
+    """Why ``H`` is unusable for points of an image of ``size = (w, h)``, or ``""``.
+
+    Checks: finite entries; not near-singular (after scaling pixels by the image size); and
+    orientation kept: the local Jacobian ``det(H) / w^3`` is positive at every given point (a
+    plane seen from two cameras in front of it is never mirrored).
+    """
+    if not np.all(np.isfinite(H)):
+        return "the homography has non-finite entries"
+    s = 1.0 / max(size)
+    S = np.diag([s, s, 1.0])
+    sv = np.linalg.svd(S @ H @ np.linalg.inv(S), compute_uv=False)
+    if sv[-1] < 1e-6 * sv[0]:
+        return "the homography is nearly singular"
+    w = np.column_stack([points, np.ones(len(points))]) @ H[2]
+    jac = np.linalg.det(H) / w**3
+    if np.any(jac <= 0):
+        return "the homography reverses orientation (a mirror image or a point behind a camera)"
+    return ""
+
+
+def fit_homography_robust(
+    target: np.ndarray, current: np.ndarray, params: HomographyParams, size: tuple[int, int]
+) -> HomographyFit:
+    """Robust ``H_cur_from_target``: OpenCV's MAGSAC++ (or RANSAC), then our DLT on the inliers.
+
+    Parameters
+    ----------
+    target, current : numpy.ndarray
+        Matched points, N x 2 pixels.
+    params : HomographyParams
+        Estimator, threshold and acceptance limits.
+    size : tuple of int
+        ``(width, height)`` of the images, for the degeneracy checks.
+
+    Raises
+    ------
+    EstimationError
+        Too few matches or inliers, or a degenerate homography; the message says which.
+    """
+    target = check_points(target, "target points")
+    current = check_points(current, "current points")
+    n = len(target)
+    if n < params.min_inliers:
+        raise EstimationError(
+            f"too few matches: {n}, need at least {params.min_inliers} "
+            "(is the target in view, and textured?)"
+        )
+    method = cv2.USAC_MAGSAC if params.method == "magsac" else cv2.RANSAC
+    H0, mask = cv2.findHomography(
+        target,
+        current,
+        method,
+        params.threshold_px,
+        maxIters=params.max_iterations,
+        confidence=params.confidence,
+    )
+    if H0 is None or mask is None:
+        raise EstimationError(f"no homography fits the {n} matches")
+    inliers = mask.ravel().astype(bool)
+    k = int(inliers.sum())
+    if k < params.min_inliers or k < params.min_inlier_ratio * n:
+        raise EstimationError(
+            f"too few inliers: {k} of {n} matches (need {params.min_inliers} and "
+            f"{params.min_inlier_ratio:.0%}); the images may show different scenes"
+        )
+    H = fit_homography_dlt(target[inliers], current[inliers])
+    H = H / H[2, 2]
+    if reason := degeneracy(H, target[inliers], size):
+        raise EstimationError(reason)
+    rms = float(np.sqrt(np.mean(transfer_errors(H, target[inliers], current[inliers]) ** 2)))
+    return HomographyFit(H, inliers, n, rms)

@@ -1,0 +1,424 @@
+"""The vision front end: current image (against the target) -> Measurement.
+
+Features of the target are computed once. Each current image is matched against them, a robust
+homography is fitted and refitted with our DLT, and the epipoles come from the chosen source:
+
+- ``homography`` (default): the planar decomposition of ``K^-1 H K`` (no F, no rig); the wall's
+  orientation is the prior ``wall_tilt_deg`` until the frames show which of the two
+  decomposition candidates keeps a constant normal (:class:`NormalTracker`);
+- ``fundamental``: a robust 8-point ``F``, refused when the matches lie on one plane;
+- ``rig``: a checkerboard in the scene, every ``rig.every``-th frame, held in between.
+
+Points are undistorted before estimation when the camera has lens distortion.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Literal
+
+import cv2
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from hbvs.camera import Camera
+from hbvs.errors import EstimationError, GeometryError
+from hbvs.geometry import (
+    ScaledPose,
+    decompose_planar,
+    euclidean_homography,
+    normal_candidates,
+    normalise_homography,
+    psi_from_epipole,
+    transfer_points,
+)
+from hbvs.imageio import to_grey
+from hbvs.measurement import Measurement
+from hbvs.vision.epipolar import (
+    FundamentalParams,
+    epipoles_from_fundamental,
+    fit_fundamental_robust,
+)
+from hbvs.vision.features import (
+    FeatureParams,
+    Features,
+    Matches,
+    TargetMatcher,
+    detect,
+    make_detector,
+)
+from hbvs.vision.homography import (
+    HomographyFit,
+    HomographyParams,
+    fit_homography_dlt,
+    fit_homography_robust,
+)
+from hbvs.vision.rig import Rig, RigParams
+
+EpipoleSource = Literal["homography", "fundamental", "rig"]
+#: Scaled translation below which the homography gives no epipole (the centres nearly coincide).
+MIN_SCALED_TRANSLATION = 1e-4
+#: Candidate normals closer than this (radians of tilt) do not tell the true one apart.
+MIN_NORMAL_SEPARATION = math.radians(3.0)
+_LK_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01)
+
+
+class EstimatorParams(BaseModel):
+    """Everything the vision front end needs besides the images and the camera."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    features: FeatureParams = FeatureParams()
+    homography: HomographyParams = HomographyParams()
+    epipoles: EpipoleSource = Field("homography", description="where the epipoles come from")
+    fundamental: FundamentalParams = FundamentalParams()
+    rig: RigParams = RigParams()
+    wall_tilt_deg: float = Field(0.0, gt=-80, lt=80, description="prior on the wall's turn")
+    estimate_normal: bool = Field(True, description="learn the wall's normal from the frames")
+    refine_passes: int = Field(
+        1, ge=0, le=3, description="rectify-and-track passes that remove perspective bias"
+    )
+    mask: list[tuple[int, int, int, int]] = Field(
+        default_factory=list, description="target regions (x, y, w, h) to leave out"
+    )
+
+
+class NormalTracker:
+    """Which wall normal the frames agree on.
+
+    Each translating frame gives two candidate normal ratios ``n_x / n_z``; the true one is the
+    same in every frame, the spurious one moves with the translation. The anchor is the
+    candidate value whose median distance to the nearest candidate of every remembered frame is
+    smallest; the estimate is the median, over frames, of each frame's candidate nearest the
+    anchor. With a single frame the candidate nearer the prior is taken; before any frame
+    separates its candidates, the prior itself.
+    """
+
+    def __init__(self, prior_ratio: float, memory: int = 60) -> None:
+        self.prior = prior_ratio
+        self.frames: deque[tuple[float, float]] = deque(maxlen=memory)
+        self.estimate = prior_ratio
+
+    def update(self, candidates: list[tuple[float, float]]) -> float:
+        """Add one frame's candidates; return the current estimate of ``n_x / n_z``."""
+        if len(candidates) == 2:
+            a, b = (math.atan(r) for _, r in candidates)
+            if abs(a - b) >= MIN_NORMAL_SEPARATION:
+                self.frames.append((a, b))
+        if not self.frames:
+            return self.prior
+        pool = np.array(self.frames)
+        if len(pool) == 1:  # one frame cannot tell: the candidate nearer the prior
+            anchor = pool[0][int(np.argmin(np.abs(pool[0] - math.atan(self.prior))))]
+        else:  # the candidate value every frame comes closest to
+            values = pool.ravel()
+            cost = [np.median(np.min(np.abs(pool - v), axis=1)) for v in values]
+            anchor = values[int(np.argmin(cost))]
+        # each frame votes with its candidate nearest the anchor; the median is the estimate
+        picks = pool[np.arange(len(pool)), np.argmin(np.abs(pool - anchor), axis=1)]
+        self.estimate = math.tan(float(np.median(picks)))
+        return self.estimate
+
+
+@dataclass
+class Estimate:
+    """Everything the front end found in one image (for the CLI, drawings and logs).
+
+    Attributes
+    ----------
+    measurement : Measurement
+        What the controller gets.
+    H_pixels : numpy.ndarray or None
+        Pixel homography ``H_cur_from_target`` (undistorted pixels), ``[2][2] = 1``.
+    fit : HomographyFit or None
+        Matches, inliers and residual of the robust fit.
+    matches : Matches or None
+        The correspondences (undistorted pixels).
+    wall_tilt : float or None
+        The wall's turn (radians) the decomposition used.
+    timings_s : dict of str to float
+        Seconds spent per stage: features, matching, fit, epipoles.
+    """
+
+    measurement: Measurement
+    H_pixels: np.ndarray | None = None
+    fit: HomographyFit | None = None
+    matches: Matches | None = None
+    wall_tilt: float | None = None
+    timings_s: dict[str, float] = field(default_factory=dict)
+
+
+class Estimator:
+    """Turns current images into measurements against one target image.
+
+    Parameters
+    ----------
+    target_image : numpy.ndarray
+        The image taken at the target pose (grey or BGR, 8-bit).
+    camera : Camera
+        Intrinsics (and distortion) of the camera, at the images' resolution.
+    params : EstimatorParams
+        Front-end settings.
+
+    Raises
+    ------
+    InputError
+        The target image does not have the calibration's size.
+    EstimationError
+        The target has too little texture, or the rig is not found in it.
+    """
+
+    def __init__(self, target_image: np.ndarray, camera: Camera, params: EstimatorParams) -> None:
+        self.params = params
+        self.camera = camera
+        h, w = target_image.shape[:2]
+        camera.check_image_size(w, h, "target image")
+        self._detector = make_detector(params.features)
+        self._maps = (
+            cv2.initUndistortRectifyMap(camera.K, camera.dist, None, camera.K, (w, h), cv2.CV_16SC2)
+            if camera.has_distortion
+            else None
+        )
+        self.rig: Rig | None = None
+        mask = np.full((h, w), 255, np.uint8)
+        for x, y, mw, mh in params.mask:
+            mask[max(0, y) : y + mh, max(0, x) : x + mw] = 0
+        if params.epipoles == "rig":
+            self.rig = Rig(target_image, camera, params.rig)
+            mask &= self.rig.mask((h, w))
+        self.target_image = target_image
+        self.target_mask = mask
+        raw = detect(target_image, params.features, mask, self._detector)
+        if len(raw) < params.features.min_features:
+            raise EstimationError(
+                f"the target image has too little texture: {len(raw)} features, need "
+                f"{params.features.min_features}; choose a textured view"
+            )
+        self.target = Features(camera.undistort_points(raw.points), raw.descriptors, raw.detector)
+        self._matcher = TargetMatcher(self.target, params.features)
+        self._target_grey: np.ndarray | None = None
+        self._track_points: np.ndarray | None = None
+        self.normals = NormalTracker(math.tan(math.radians(params.wall_tilt_deg)))
+        self._frame = 0
+        self._held: tuple[float, float, str] | None = None  # last rig epipoles
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """``(width, height)`` of the images."""
+        return self.camera.width, self.camera.height
+
+    def _undistort_image(self, image: np.ndarray) -> np.ndarray:
+        if self._maps is None:
+            return image
+        return cv2.remap(image, *self._maps, cv2.INTER_LINEAR)
+
+    def measure(self, image: np.ndarray, t: float) -> Measurement:
+        """The measurement of one image (what the loop's sensor needs)."""
+        return self.estimate(image, t).measurement
+
+    def estimate(self, image: np.ndarray, t: float = 0.0) -> Estimate:
+        """Match, fit and decompose one current image; never raises for an unusable image.
+
+        An image the front end cannot use gives an invalid measurement whose ``reason`` says why.
+        """
+        timings: dict[str, float] = {}
+        frame = self._frame
+        self._frame += 1
+        h, w = image.shape[:2]
+        if (w, h) != self.size:
+            msg = f"the image is {w}x{h} but the calibration is for {self.size[0]}x{self.size[1]}"
+            return Estimate(Measurement.invalid(t, msg), timings_s=timings)
+        t0 = time.perf_counter()
+        raw = detect(image, self.params.features, None, self._detector)
+        timings["features"] = time.perf_counter() - t0
+        if len(raw) < self.params.features.min_features:
+            msg = (
+                f"the image has too little texture: {len(raw)} features, "
+                f"need {self.params.features.min_features}"
+            )
+            return Estimate(Measurement.invalid(t, msg), timings_s=timings)
+        current = Features(self.camera.undistort_points(raw.points), raw.descriptors, raw.detector)
+        t0 = time.perf_counter()
+        matches = self._matcher.match(current)
+        timings["matching"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        try:
+            fit = fit_homography_robust(
+                matches.target, matches.current, self.params.homography, self.size
+            )
+            H = fit.H
+            for _ in range(self.params.refine_passes):
+                H = self._refine(image, H)
+        except EstimationError as exc:
+            timings["fit"] = time.perf_counter() - t0
+            return Estimate(Measurement.invalid(t, str(exc)), matches=matches, timings_s=timings)
+        timings["fit"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        est = self._measurement(t, frame, image, H, fit, matches)
+        timings["epipoles"] = time.perf_counter() - t0
+        est.timings_s = timings
+        return est
+
+    def _refine(self, image: np.ndarray, H: np.ndarray) -> np.ndarray:
+        """One rectify-and-track pass: warp the current image onto the target, then track.
+
+        The current image warped by ``H^-1`` differs from the target by a homography close to
+        the identity, where patches look alike and Lucas-Kanade positions carry no perspective
+        bias (as feature positions under strong perspective do). Corners of the target
+        (Shi-Tomasi, found once) are tracked into the warped image, forward-backward checked,
+        the residual homography is fitted robustly and ``H`` is composed with it.
+        """
+        if self._track_points is None:
+            self._target_grey = to_grey(self._undistort_image(self.target_image))
+            corners = cv2.goodFeaturesToTrack(
+                self._target_grey, 400, 0.01, 10, mask=self.target_mask, blockSize=7
+            )
+            self._track_points = (
+                corners.reshape(-1, 2).astype(np.float64)
+                if corners is not None
+                else np.zeros((0, 2))
+            )
+        w, h = self.size
+        margin = 15.0
+        seen = (
+            transfer_points(H, self._track_points) if len(self._track_points) else np.zeros((0, 2))
+        )
+        inside = (seen[:, 0] > margin) & (seen[:, 0] < w - margin)
+        inside &= (seen[:, 1] > margin) & (seen[:, 1] < h - margin)
+        if inside.sum() < self.params.homography.min_inliers:
+            return H
+        current = to_grey(self._undistort_image(image))
+        warped = cv2.warpPerspective(current, np.linalg.inv(H), (w, h), flags=cv2.INTER_LINEAR)
+        p0 = self._track_points[inside].astype(np.float32).reshape(-1, 1, 2)
+        lk = {"winSize": (17, 17), "maxLevel": 2, "criteria": _LK_CRITERIA}
+        p1, st1, _ = cv2.calcOpticalFlowPyrLK(self._target_grey, warped, p0, None, **lk)
+        p0r, st2, _ = cv2.calcOpticalFlowPyrLK(warped, self._target_grey, p1, None, **lk)
+        ok = (st1.ravel() == 1) & (st2.ravel() == 1)
+        ok &= np.linalg.norm((p0r - p0).reshape(-1, 2), axis=1) < 0.5
+        src, dst = p0.reshape(-1, 2)[ok].astype(float), p1.reshape(-1, 2)[ok].astype(float)
+        if len(src) < self.params.homography.min_inliers:
+            return H
+        _, mask = cv2.findHomography(src, dst, cv2.USAC_MAGSAC, 1.0)
+        if mask is None or mask.sum() < self.params.homography.min_inliers:
+            return H
+        keep = mask.ravel().astype(bool)
+        out = H @ fit_homography_dlt(src[keep], dst[keep])
+        return out / out[2, 2]
+
+    def _measurement(
+        self,
+        t: float,
+        frame: int,
+        image: np.ndarray,
+        H: np.ndarray,
+        fit: HomographyFit,
+        matches: Matches,
+    ) -> Estimate:
+        cam = self.camera
+        quality = {"matches": fit.matches, "inliers": fit.n_inliers, "rms_px": fit.rms_px}
+        try:
+            Hn = normalise_homography(H, cam.principal_point)
+            M = euclidean_homography(H, cam.K)
+            if self.params.estimate_normal:
+                ratio = self.normals.update(normal_candidates(M))
+            else:
+                ratio = self.normals.prior
+            pose = decompose_planar(M, ratio)
+        except GeometryError as exc:
+            m = Measurement.invalid(t, f"degenerate homography: {exc}")
+            return Estimate(m, H, fit, matches)
+        e_cx, e_tx, reason = self._epipoles(frame, image, H, matches, fit, pose)
+        finite = math.isfinite(e_cx) and math.isfinite(e_tx)
+        m = Measurement(
+            t=t,
+            valid=True,
+            H=Hn,
+            e_cx=e_cx,
+            e_tx=e_tx,
+            psi=psi_from_epipole(e_tx, cam.alpha_x) if math.isfinite(e_tx) else math.nan,
+            epipole_reason="" if finite else reason,
+            pose_scaled=pose,
+            **quality,
+        )
+        return Estimate(m, H, fit, matches, math.atan(ratio))
+
+    def _epipoles(
+        self,
+        frame: int,
+        image: np.ndarray,
+        H: np.ndarray,
+        matches: Matches,
+        fit: HomographyFit,
+        pose: ScaledPose,
+    ) -> tuple[float, float, str]:
+        nan = math.nan
+        source = self.params.epipoles
+        if source == "homography":
+            if math.hypot(pose.x_over_d, pose.z_over_d) < MIN_SCALED_TRANSLATION:
+                return nan, nan, "the camera is at the target position: the epipoles are undefined"
+            e_cx, e_tx = pose.epipoles(self.camera.alpha_x)
+            return e_cx, e_tx, "an epipole is at infinity"
+        x0 = self.camera.principal_point[0]
+        if source == "fundamental":
+            try:
+                F = fit_fundamental_robust(
+                    matches.target, matches.current, self.params.fundamental, H
+                )
+            except EstimationError as exc:
+                return nan, nan, str(exc)
+            e_c, e_t = epipoles_from_fundamental(F.F)
+            return float(e_c[0] - x0), float(e_t[0] - x0), "an epipole is at infinity"
+        # rig: every N-th frame, held in between
+        assert self.rig is not None
+        if frame % self.params.rig.every == 0 or self._held is None:
+            try:
+                H_raw = self._distorted_homography(H)
+                rig = self.rig.epipoles(image, H_raw)
+                self._held = (rig.e_cx, rig.e_tx, "")
+            except EstimationError as exc:
+                self._held = None
+                return nan, nan, str(exc)
+        return self._held
+
+    def _distorted_homography(self, H: np.ndarray) -> np.ndarray:
+        """A homography good enough to predict raw (distorted) rig corners from raw ones."""
+        if not self.camera.has_distortion:
+            return H
+        assert self.rig is not None
+        src = self.rig.target_corners
+        dst = self.camera.distort_points(
+            cv2.perspectiveTransform(
+                self.camera.undistort_points(src).reshape(-1, 1, 2), H
+            ).reshape(-1, 2)
+        )
+        Hd, _ = cv2.findHomography(src, dst, 0)
+        return Hd if Hd is not None else H
+
+
+def estimate_pair(
+    target: np.ndarray,
+    current: np.ndarray,
+    camera: Camera,
+    params: EstimatorParams | None = None,
+) -> Estimate:
+    """Estimate the homography (and epipoles) of one image pair.
+
+    Unlike :meth:`Estimator.estimate`, an unusable pair raises instead of returning an invalid
+    measurement.
+
+    Raises
+    ------
+    InputError
+        The images do not have the camera's size.
+    EstimationError
+        Too little texture, too few matches or inliers, or a degenerate homography.
+    """
+    h, w = current.shape[:2]
+    camera.check_image_size(w, h, "current image")
+    est = Estimator(target, camera, params or EstimatorParams()).estimate(current)
+    if not est.measurement.valid:
+        raise EstimationError(est.measurement.reason)
+    return est

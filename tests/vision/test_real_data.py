@@ -1,0 +1,31 @@
+"""Real images with ground truth (../shared/data): the Oxford graffiti wall."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hbvs.camera import Camera
+from hbvs.geometry import transfer_points
+from hbvs.imageio import read_image
+from hbvs.vision.estimator import EstimatorParams, estimate_pair
+
+
+@pytest.mark.parametrize(("k", "limit_px"), [(2, 1.5), (3, 4.0)])
+@pytest.mark.parametrize("refine", [0, 1])
+def test_graffiti_corner_transfer_against_ground_truth(shared_data, k, limit_px, refine):
+    folder = shared_data / "oxford_graffiti"
+    img1 = read_image(folder / "img1.png")
+    imgk = read_image(folder / f"img{k}.png")
+    H_true = np.loadtxt(folder / f"H1to{k}p")
+    h, w = img1.shape[:2]
+    camera = Camera.from_fov(w, h, 60.0)  # intrinsics do not enter the homography
+    params = EstimatorParams(features={"max_features": 4000}, refine_passes=refine)
+    est = estimate_pair(img1, imgk, camera, params)
+    corners = camera.corners()
+    err = np.linalg.norm(
+        transfer_points(est.H_pixels, corners) - transfer_points(H_true, corners), axis=1
+    )
+    assert err.mean() <= limit_px
+    if refine:  # the rectify-and-track pass removes most of the perspective bias
+        assert err.mean() <= 1.0
