@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import zlib
 from functools import cache
 
 import numpy as np
@@ -56,5 +57,7 @@ def two_plane_renderer() -> Renderer:
 
 @cache
 def image(kind: str, pose: Pose, tilt_deg: float = 0.0) -> np.ndarray:
+    """The rendered view; its noise depends only on the arguments, not on the call order."""
     r = two_plane_renderer() if kind == "two planes" else wall_renderer(tilt_deg, kind == "rig")
-    return r.render(pose)
+    key = f"{kind}|{pose.x:.6f}|{pose.z:.6f}|{pose.phi:.6f}|{tilt_deg}"
+    return r.render(pose, rng=np.random.default_rng(zlib.crc32(key.encode())))

@@ -171,9 +171,18 @@ class Renderer:
             _draw_plane(canvas, plane, cam, pose)
         return canvas
 
-    def render(self, pose: Pose, effects: SensorEffects | None = None) -> np.ndarray:
-        """The camera's 8-bit grey image at ``pose``."""
+    def render(
+        self,
+        pose: Pose,
+        effects: SensorEffects | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> np.ndarray:
+        """The camera's 8-bit grey image at ``pose``.
+
+        Sensor noise is drawn from ``rng`` when given, else from the renderer's own generator.
+        """
         fx = self.effects if effects is None else effects
+        rng = self.rng if rng is None else rng
         img = self.ideal(pose)
         if self.camera.has_distortion:
             img = cv2.remap(img, *self._distortion_maps(), cv2.INTER_LINEAR)
@@ -182,7 +191,7 @@ class Renderer:
         if fx.gain != 1.0 or fx.offset != 0.0:
             img = img * fx.gain + fx.offset
         if fx.noise_std > 0:
-            img = img + self.rng.normal(0.0, fx.noise_std, img.shape).astype(np.float32)
+            img = img + rng.normal(0.0, fx.noise_std, img.shape).astype(np.float32)
         return np.clip(np.round(img), 0, 255).astype(np.uint8)
 
     def _distortion_maps(self) -> tuple[np.ndarray, np.ndarray]:
