@@ -25,8 +25,11 @@ def test_matching_is_mutual_and_ratio_tested():
     strict = match(a, b, FeatureParams(ratio=0.6))
     loose = match(a, b, FeatureParams(ratio=0.9, mutual=False))
     assert 0 < len(strict) < len(loose)
-    # the mutual check only removes matches
-    assert len(match(a, b, FeatureParams(ratio=0.9))) < len(loose)
+    # the one-to-one check only removes matches, and no target point is used twice
+    one = match(a, b, FeatureParams(ratio=0.9))
+    assert len(one) < len(loose)
+    assert len(np.unique(one.target_index)) == len(one)
+    np.testing.assert_array_equal(one.target, a.points[one.target_index])
 
 
 def test_blank_image_has_no_features():

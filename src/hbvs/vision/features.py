@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import cv2
@@ -20,7 +20,7 @@ class FeatureParams(BaseModel):
     detector: Literal["sift", "orb"] = Field("sift", description="SIFT (accurate) or ORB (fast)")
     max_features: int = Field(2000, ge=10, le=100_000, description="features kept per image")
     ratio: float = Field(0.8, gt=0, le=1, description="Lowe's ratio test (1 disables)")
-    mutual: bool = Field(True, description="keep a match only if it is mutual best")
+    mutual: bool = Field(True, description="one-to-one: a target feature matched at most once")
     min_features: int = Field(20, ge=4, description="fewer features than this: an image too bland")
 
 
@@ -99,11 +99,15 @@ class Matches:
         The matching points in the current image, N x 2 pixels.
     distance : numpy.ndarray
         Descriptor distances, N.
+    target_index, current_index : numpy.ndarray
+        Indices of the matched features in the target's and the current image's features.
     """
 
     target: np.ndarray
     current: np.ndarray
     distance: np.ndarray
+    target_index: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    current_index: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
 
     def __len__(self) -> int:
         return len(self.target)
@@ -116,10 +120,10 @@ def _norm(detector: str) -> int:
 class TargetMatcher:
     """Matches current features against the target's, with an index built once.
 
-    For each current feature the two nearest target descriptors are found (a FLANN k-d tree
-    index for SIFT, brute force with the Hamming norm for ORB), Lowe's ratio test keeps the
-    distinctive ones, and the mutual check keeps a pair only if the target descriptor's own
-    nearest current descriptor is that feature (brute force over the candidates only).
+    For each current feature the two nearest target descriptors are found (brute force: exact
+    and deterministic, unlike a randomised k-d tree), Lowe's ratio test keeps the distinctive
+    ones, and the one-to-one check keeps, for a target feature chosen by several current ones,
+    only the closest (so no target point is matched twice).
 
     Parameters
     ----------
@@ -133,15 +137,9 @@ class TargetMatcher:
         self.target = target
         self.params = params
         self._bf = cv2.BFMatcher(_norm(target.detector))
-        if target.detector == "sift" and len(target) >= 2:
-            self._index: cv2.DescriptorMatcher = cv2.FlannBasedMatcher(
-                {"algorithm": 1, "trees": 4}, {"checks": 48}
-            )
-        else:
-            self._index = cv2.BFMatcher(_norm(target.detector))
+        self._index = cv2.BFMatcher(_norm(target.detector))
         if len(target) >= 2:
             self._index.add([target.descriptors])
-            self._index.train()
 
     def match(self, current: Features) -> Matches:
         """Correspondences target -> current."""
@@ -156,15 +154,16 @@ class TargetMatcher:
             if ratio >= 1.0 or m.distance < ratio * n.distance
         ]
         if self.params.mutual and pairs:
-            # each target descriptor used keeps only its own nearest current descriptor
-            cand = np.unique([p[0] for p in pairs])
-            back = self._bf.match(self.target.descriptors[cand], current.descriptors)
-            best_back = {int(cand[b.queryIdx]): b.trainIdx for b in back}
-            pairs = [p for p in pairs if best_back.get(p[0]) == p[1]]
+            # one-to-one: a target feature chosen by several current ones keeps the closest
+            best: dict[int, tuple[int, int, float]] = {}
+            for p in pairs:
+                if p[0] not in best or p[2] < best[p[0]][2]:
+                    best[p[0]] = p
+            pairs = list(best.values())
         if not pairs:
             return empty
         t, q, d = (np.array(v) for v in zip(*pairs, strict=True))
-        return Matches(self.target.points[t], current.points[q], d.astype(float))
+        return Matches(self.target.points[t], current.points[q], d.astype(float), t, q)
 
 
 def match(target: Features, current: Features, params: FeatureParams) -> Matches:
