@@ -32,7 +32,9 @@ def baseline_steps_per_s(steps: int) -> float:
 
 
 def loop_steps_per_s(with_log: bool) -> tuple[float, int]:
-    cfg = resolve_config(overrides={"noise": {"homography_px": 0.5, "epipole_px": 1.0}})
+    cfg = resolve_config(
+        overrides={"fidelity": "model", "noise": {"homography_px": 0.5, "epipole_px": 1.0}}
+    )
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) if with_log else None
         t0 = time.perf_counter()

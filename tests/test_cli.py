@@ -21,7 +21,7 @@ def _one_line_error(capsys) -> str:
 
 def test_simulate_default_writes_the_run_folder(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["simulate", "--out", str(out)]) == 0
+    assert main(["simulate", "--fidelity", "model", "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "target reached" in text and "case 1" in text
     for name in ("config.toml", "log.csv", "summary.json", "outputs.png", "path.png"):
@@ -29,7 +29,19 @@ def test_simulate_default_writes_the_run_folder(tmp_path, capsys):
 
 
 def test_simulate_json(tmp_path, capsys):
-    code = main(["simulate", "--out", str(tmp_path), "--json", "--no-figures", "--rate", "20"])
+    code = main(
+        [
+            "simulate",
+            "--fidelity",
+            "model",
+            "--out",
+            str(tmp_path),
+            "--json",
+            "--no-figures",
+            "--rate",
+            "20",
+        ]
+    )
     s = json.loads(capsys.readouterr().out)
     assert code == 0
     for key in ("converged", "stop_reason", "case", "iterations", "sim_time_s"):
@@ -40,13 +52,25 @@ def test_simulate_json(tmp_path, capsys):
 
 
 def test_negative_start_values_and_not_reached_exit_status(tmp_path, capsys):
-    code = main(["simulate", "--start", "-0.05,-0.50,-5", "--out", str(tmp_path), "--no-figures"])
+    code = main(
+        [
+            "simulate",
+            "--fidelity",
+            "model",
+            "--start",
+            "-0.05,-0.50,-5",
+            "--out",
+            str(tmp_path),
+            "--no-figures",
+        ]
+    )
     assert code == EXIT_NOT_REACHED  # mirrored case-2 start: the seed stops short
     assert "case 2" in capsys.readouterr().out
 
 
 def test_start_at_target(tmp_path, capsys):
-    assert main(["simulate", "--start", "0,0,0", "--out", str(tmp_path), "--no-figures"]) == 0
+    args = ["simulate", "--fidelity", "model", "--start", "0,0,0", "--out", str(tmp_path)]
+    assert main([*args, "--no-figures"]) == 0
     assert "already at the target" in capsys.readouterr().out
 
 
@@ -66,7 +90,7 @@ def test_start_at_target(tmp_path, capsys):
 )
 def test_bad_command_lines(tmp_path, capsys, args, match):
     with pytest.raises(SystemExit) as info:
-        main(["simulate", "--out", str(tmp_path), *args])
+        main(["simulate", "--fidelity", "model", "--out", str(tmp_path), *args])
     assert info.value.code == 2
     assert match in _one_line_error(capsys)
 
@@ -84,7 +108,12 @@ def test_bad_config_files(tmp_path, capsys, content, match):
     cfg = tmp_path / "c.toml"
     if content is not None:
         cfg.write_text(content)
-    assert main(["simulate", "--config", str(cfg), "--out", str(tmp_path / "o")]) == 1
+    assert (
+        main(
+            ["simulate", "--config", str(cfg), "--out", str(tmp_path / "o"), "--fidelity", "model"]
+        )
+        == 1
+    )
     assert match in _one_line_error(capsys)
 
 
@@ -95,13 +124,26 @@ def test_unreadable_config(tmp_path, capsys):
 
 def test_refuses_to_overwrite_a_run(tmp_path, capsys):
     (tmp_path / "keep.txt").write_text("x")
-    assert main(["simulate", "--out", str(tmp_path), "--no-figures"]) == 1
+    assert main(["simulate", "--fidelity", "model", "--out", str(tmp_path), "--no-figures"]) == 1
     assert "--overwrite" in _one_line_error(capsys)
-    assert main(["simulate", "--out", str(tmp_path), "--no-figures", "--overwrite"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--fidelity",
+                "model",
+                "--out",
+                str(tmp_path),
+                "--no-figures",
+                "--overwrite",
+            ]
+        )
+        == 0
+    )
 
 
 def test_plot_redraws_figures(tmp_path, capsys):
-    main(["simulate", "--out", str(tmp_path), "--no-figures"])
+    main(["simulate", "--fidelity", "model", "--out", str(tmp_path), "--no-figures"])
     capsys.readouterr()
     assert main(["plot", str(tmp_path)]) == 0
     assert (tmp_path / "outputs.png").is_file()

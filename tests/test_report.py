@@ -12,7 +12,11 @@ from hbvs.sim.run import simulate
 
 
 def test_figures_from_a_run(tmp_path):
-    simulate(resolve_config(overrides={"loop": {"rate_hz": 5}}), tmp_path, figures=False)
+    simulate(
+        resolve_config(overrides={"fidelity": "model", "loop": {"rate_hz": 5}}),
+        tmp_path,
+        figures=False,
+    )
     paths = make_figures(tmp_path)
     assert [p.name for p in paths] == ["outputs.png", "commands.png", "epipoles.png", "path.png"]
     for p in paths:

@@ -124,6 +124,9 @@ def _simulate_overrides(args: argparse.Namespace) -> dict[str, Any]:
         node[last] = value
 
     put("start", args.start)
+    put("fidelity", args.fidelity)
+    put("vision.epipoles", args.epipoles)
+    put("scene.rig", True if args.rig else None)
     put("controller.name", args.controller)
     put("controller.seed.k13", args.k13)
     put("controller.seed.k33", args.k33)
@@ -169,7 +172,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     config = resolve_config(args.config, _simulate_overrides(args))
     out = _prepare_out_dir(args.out, "simulate", args.overwrite)
-    summary = simulate(config, out, figures=not args.no_figures)
+    show = args.progress or (sys.stderr.isatty() and not args.json)
+    summary = simulate(config, out, figures=not args.no_figures, video=args.video, progress=show)
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -368,11 +372,27 @@ def build_parser() -> argparse.ArgumentParser:
         help="simulate a homing run and write its log, figures and summary",
         description="Simulate a homing run. Defaults: the report's start (0.12 m, -0.40 m, "
         "20 deg), wall 0.5 m ahead of the target, 640x480 camera with a 60 deg horizontal "
-        "field of view, seed controller. Exit status 0: target reached; 3: not reached.",
+        "field of view, rendered images through the real vision front end, seed controller. "
+        "Exit status 0: target reached; 3: not reached.",
     )
     sim.add_argument("--config", type=Path, help="TOML file with any part of the configuration")
     sim.add_argument(
         "--start", type=parse_start, metavar="X,Z,PHI_DEG", help="start pose (m, m, deg)"
+    )
+    sim.add_argument(
+        "--fidelity",
+        choices=["model", "points", "image"],
+        help="closed form, projected points + robust fit, or rendered images + vision (default)",
+    )
+    sim.add_argument(
+        "--epipoles",
+        choices=["homography", "fundamental", "rig"],
+        help="epipole source in points and image fidelity (default: homography)",
+    )
+    sim.add_argument("--rig", action="store_true", help="put the checkerboard rig on the wall")
+    sim.add_argument("--video", type=Path, metavar="OUT.mp4", help="write a video of the run")
+    sim.add_argument(
+        "--progress", action="store_true", help="show a progress bar (default: on a terminal)"
     )
     sim.add_argument("--controller", choices=["seed"], help="controller (default: seed)")
     sim.add_argument("--k13", type=_positive(float), help="gain on h13 (default 4)")

@@ -21,7 +21,10 @@ from hbvs.errors import ConfigError
 from hbvs.geometry import Pose
 from hbvs.loop import LoopTiming
 from hbvs.robot.diffdrive import DiffDrive
+from hbvs.sim.faults import FaultParams
+from hbvs.sim.render import SensorEffects
 from hbvs.sim.world import Wall
+from hbvs.vision.params import EstimatorParams
 
 
 class _Section(BaseModel):
@@ -41,12 +44,24 @@ class StartConfig(_Section):
 
 
 class SceneConfig(_Section):
-    """The wall the target image shows."""
+    """The wall the target image shows, its texture and an optional checkerboard rig on it."""
 
     wall_distance_m: float = Field(0.5, gt=0, le=100, description="distance ahead of the target")
     wall_tilt_deg: float = Field(0.0, gt=-80, lt=80, description="turn about the vertical axis")
     wall_width_m: float = Field(1.2, gt=0, description="extent along the wall (plots, rendering)")
     wall_height_m: float = Field(0.8, gt=0, description="vertical extent (rendering)")
+    texture: str = Field(
+        "newspaper", description="'newspaper' (generated from texture_seed) or an image file"
+    )
+    texture_seed: int = Field(0, ge=0, description="seed of the generated newspaper page")
+    texture_px_per_m: float = Field(1500.0, gt=50, le=10000, description="generated texture scale")
+    rig: bool = Field(False, description="paint the checkerboard of [vision.rig] on the wall")
+    rig_x_m: float = Field(0.0, description="rig centre right of the wall centre")
+    rig_y_m: float = Field(-0.05, description="rig centre below the wall centre (negative: above)")
+    background: int = Field(90, ge=0, le=255, description="grey level beyond the wall")
+    target_image: str = Field(
+        "", description="load the target image from this file instead of rendering it"
+    )
 
     def wall(self) -> Wall:
         """The wall of the simulated world."""
@@ -68,6 +83,30 @@ class CameraConfig(_Section):
     def camera(self) -> Camera:
         """The camera model."""
         return Camera.from_fov(self.width, self.height, self.hfov_deg)
+
+
+class SensorConfig(_Section):
+    """What the simulated camera does to the image (image fidelity)."""
+
+    noise_std: float = Field(2.0, ge=0, le=100, description="Gaussian noise, grey levels")
+    blur_sigma: float = Field(0.0, ge=0, le=20, description="Gaussian blur, pixels")
+    gain: float = Field(1.0, gt=0, description="exposure factor")
+    offset: float = Field(0.0, description="exposure offset, grey levels")
+    distortion: tuple[float, float, float, float, float] = Field(
+        (0.0, 0.0, 0.0, 0.0, 0.0), description="lens distortion k1, k2, p1, p2, k3"
+    )
+
+    def effects(self) -> SensorEffects:
+        """The renderer's sensor effects."""
+        return SensorEffects(self.noise_std, self.blur_sigma, self.gain, self.offset)
+
+
+class PointsConfig(_Section):
+    """The points fidelity: projected wall points instead of images."""
+
+    count: int = Field(1000, ge=4, le=100_000, description="wall points spread over the wall")
+    noise_px: float = Field(0.5, ge=0, le=50, description="pixel noise on each projection")
+    outlier_fraction: float = Field(0.1, ge=0, lt=1, description="share of wrong matches")
 
 
 class RobotConfig(_Section):
@@ -101,7 +140,7 @@ class LoopConfig(_Section):
 
 
 class NoiseConfig(_Section):
-    """Measurement noise in model mode (standard deviations in pixels)."""
+    """Measurement noise in the model fidelity (standard deviations in pixels)."""
 
     homography_px: float = Field(
         0.0, ge=0, le=100, description="noise on the image corners H is refitted to"
@@ -126,11 +165,17 @@ class SuccessConfig(_Section):
 class SimConfig(_Section):
     """Everything ``hbvs simulate`` needs."""
 
-    fidelity: Literal["model"] = Field("model", description="how the camera is simulated")
+    fidelity: Literal["model", "points", "image"] = Field(
+        "image", description="closed form, projected points, or rendered images + vision"
+    )
     random_seed: int = Field(0, ge=0, description="seed of every random draw of the run")
     start: StartConfig = StartConfig()
     scene: SceneConfig = SceneConfig()
     camera: CameraConfig = CameraConfig()
+    sensor: SensorConfig = SensorConfig()
+    points: PointsConfig = PointsConfig()
+    vision: EstimatorParams = EstimatorParams()
+    faults: FaultParams = FaultParams()
     robot: RobotConfig = RobotConfig()
     loop: LoopConfig = LoopConfig()
     noise: NoiseConfig = NoiseConfig()
@@ -198,7 +243,7 @@ def resolve_config(path: Path | None = None, overrides: dict[str, Any] | None = 
 
 def dump_config(config: BaseModel) -> str:
     """The configuration as TOML text (every value, defaults included)."""
-    return tomli_w.dumps(config.model_dump(mode="json"))
+    return tomli_w.dumps(config.model_dump(mode="json", exclude_none=True))
 
 
 _BOUNDS = (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<="))
@@ -218,9 +263,9 @@ def _reference_rows(model: type[BaseModel], prefix: str, out: list[str]) -> None
             if getattr(m, key, None) is not None
         ]
         kind = str(ann).replace("typing.", "") if not isinstance(ann, type) else ann.__name__
-        rows.append(
-            f"| `{name}` | `{f.default!r}` | {kind} | {', '.join(bounds)} | {f.description or ''} |"
-        )
+        default = f.get_default(call_default_factory=True)
+        cells = [f"`{name}`", f"`{default!r}`", kind, ", ".join(bounds), f.description or ""]
+        rows.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     if rows:
         doc = (model.__doc__ or "").strip().splitlines()[0]
         out += [f"## `[{prefix}]`" if prefix else "## Top level", "", doc, ""]

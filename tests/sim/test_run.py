@@ -13,6 +13,7 @@ from hbvs.sim.run import simulate
 
 
 def _run(tmp_path=None, **overrides):
+    overrides.setdefault("fidelity", "model")
     return simulate(resolve_config(overrides=overrides), tmp_path, figures=False)
 
 
@@ -25,15 +26,26 @@ def test_default_start_converges_to_within_a_millimetre(tmp_path):
     assert s["final_error"]["heading_deg"] <= 0.1
     log = read_log(tmp_path / "log.csv")
     assert len(log["step"]) == s["iterations"]
-    # the outputs track their references up to shortly before T2 (where psi is ill-conditioned)
-    t = [float(v) for v in log["t_s"]]
-    for name, tol in (("h13", 1.0), ("h33", 2e-3)):
-        err = [
-            abs(float(a) - float(b))
-            for a, b, tt in zip(log[name], log[f"{name}_ref"], t, strict=True)
-            if tt < 28
-        ]
+    # the outputs track their references all the way
+    for name, tol in (("h13", 2.5), ("h33", 2e-3)):
+        pairs = zip(log[name], log[f"{name}_ref"], strict=True)
+        err = [abs(float(a) - float(b)) for a, b in pairs if a and b]
         assert max(err) < tol, name
+    # until the psi guard takes over (|p|/d < 0.06) h13 is on its psi-based reference
+    guard = [float(t) for t, g in zip(log["t_s"], log["psi_guard"], strict=True) if g == "1"]
+    assert 20 < guard[0] < 30
+    early = [
+        abs(float(a) - float(b))
+        for a, b, t in zip(log["h13"], log["h13_ref"], log["t_s"], strict=True)
+        if a and b and float(t) < guard[0]
+    ]
+    assert max(early) < 0.5
+
+
+def test_psi_guard_zero_is_the_reports_reference():
+    faithful = _run(controller={"seed": {"psi_guard_distance": 0.0}})
+    assert faithful["reached_target"]
+    assert faithful["final_error"]["position_m"] <= 1e-3
 
 
 @pytest.mark.parametrize(
@@ -114,7 +126,7 @@ def test_start_that_cannot_see_the_wall_is_refused():
 
 
 def test_run_folder_contents(tmp_path):
-    s = simulate(resolve_config(), tmp_path, figures=True)
+    s = simulate(resolve_config(overrides={"fidelity": "model"}), tmp_path, figures=True)
     for name in (
         "config.toml",
         "log.csv",

@@ -67,12 +67,22 @@ def test_target_against_itself_has_no_epipoles(wall_estimator):
 def test_tilted_wall_normal_is_learnt_from_the_frames():
     tilt = 15.0
     est = Estimator(image("wall", TARGET, tilt), CAMERA, EstimatorParams())
-    # a path of frames: after the first one the candidate with a constant normal wins
-    path = [Pose.from_degrees(0.12 - 0.02 * k, -0.40 + 0.04 * k, 20 - 2 * k) for k in range(4)]
+    # a path that crosses the target's axis: the spurious candidate moves, the true one stays
+    path = [Pose.from_degrees(0.12 - 0.05 * k, -0.40 + 0.05 * k, 20 - 8 * k) for k in range(5)]
     results = [est.estimate(image("wall", p, tilt)) for p in path]
-    for p, r in zip(path[1:], results[1:], strict=True):
+    for p, r in zip(path[2:], results[2:], strict=True):
         assert math.degrees(r.wall_tilt) == pytest.approx(tilt, abs=0.5)
         assert math.degrees(abs(r.measurement.pose_scaled.phi - p.phi)) < 0.3
+        assert math.degrees(abs(r.measurement.psi - psi_from_pose(p))) < 0.3
+
+
+def test_straight_approach_keeps_the_prior_normal():
+    # along a straight approach the spurious candidate stays steady too: the prior decides
+    est = Estimator(image("wall", TARGET), CAMERA, EstimatorParams())
+    path = [Pose.from_degrees(0.12 - 0.02 * k, -0.40 + 0.04 * k, 20 - 2 * k) for k in range(4)]
+    for p in path:
+        r = est.estimate(image("wall", p))
+        assert abs(math.degrees(r.wall_tilt)) < 0.3
         assert math.degrees(abs(r.measurement.psi - psi_from_pose(p))) < 0.3
 
 
@@ -90,11 +100,16 @@ def test_known_tilt_prior_is_used_from_the_first_frame():
 def test_normal_tracker_picks_the_constant_candidate():
     tr = NormalTracker(prior_ratio=0.0)
     true = math.tan(math.radians(15))
-    assert tr.update([(0.3, math.tan(math.radians(-7))), (0.2, true)]) == pytest.approx(
-        math.tan(math.radians(-7))
-    )  # one frame: the candidate nearer the prior
-    tr.update([(0.3, math.tan(math.radians(-3))), (0.2, true)])
-    assert tr.update([(0.3, math.tan(math.radians(2))), (0.2, true)]) == pytest.approx(true)
+
+    def frame(spurious_deg):
+        return [(0.3, math.tan(math.radians(spurious_deg))), (0.2, true)]
+
+    # one frame: the candidate nearer the prior
+    assert tr.update(frame(-7)) == pytest.approx(math.tan(math.radians(-7)))
+    assert tr.update(frame(-7.2)) == pytest.approx(math.tan(math.radians(-7)))  # same view: skipped
+    # two views: 2 frames agree on the true normal, 1 on a spurious one: not decisive
+    assert tr.update(frame(-3)) == pytest.approx(math.tan(math.radians(-3)))
+    assert tr.update(frame(2)) == pytest.approx(true)  # 3 against 1: decisive
 
 
 def test_fundamental_is_refused_on_a_planar_scene(wall_estimator):

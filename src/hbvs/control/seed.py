@@ -70,6 +70,11 @@ class SeedParams(BaseModel):
     stop_h13_px: float = Field(0.5, gt=0, description="stop rule: tolerance on h13")
     stop_h33: float = Field(1e-3, gt=0, description="stop rule: tolerance on h33 - 1")
     stop_consecutive: int = Field(3, ge=1, description="stop rule: steps in a row within both")
+    psi_guard_distance: float = Field(
+        0.06,
+        ge=0,
+        description="below this |p|/d psi is not trusted: h13_ref glides to 0 (0: the report)",
+    )
 
     @model_validator(mode="after")
     def _times_ordered(self) -> SeedParams:
@@ -181,6 +186,7 @@ class SeedController:
         "e_h33",
         "psi_rate",
         "spike",
+        "psi_guard",
     )
 
     def __init__(self, params: SeedParams, alpha_x: float) -> None:
@@ -199,6 +205,8 @@ class SeedController:
         self.h13_0 = self.h33_0 = self.psi_0 = math.nan
         self.anchor: tuple[float, float] | None = None  # (h13, psi) where the psi segment starts
         self._last_psi: tuple[float, float] | None = None  # (t, psi) of the last finite psi
+        self.guard: tuple[float, float, float] | None = None  # (t, h13_ref, duration) of the glide
+        self._last_h13_ref: float | None = None
 
     def _start(self, m: Measurement) -> Command | None:
         """Initialise on the first valid measurement; a command if the run ends at once."""
@@ -222,6 +230,15 @@ class SeedController:
         if self.case == 1:
             self.anchor = (self.h13_0, self.psi_0)
         return None
+
+    def _psi_untrusted(self, m: Measurement, t: float) -> bool:
+        """Whether the psi-based reference should give way to the glide to 0 (see params)."""
+        guard = self.params.psi_guard_distance
+        if guard <= 0 or t >= self.params.t2_s or m.pose_scaled is None:
+            return False
+        if self.case == 2 and t <= self.params.t1_s:
+            return False
+        return math.hypot(m.pose_scaled.x_over_d, m.pose_scaled.z_over_d) < guard
 
     def _psi(self, m: Measurement) -> float:
         """Measured psi, or the last finite one (the rig source reuses it between frames)."""
@@ -249,7 +266,13 @@ class SeedController:
         psi = self._psi(m)
         beta = 0.0
         h13_rate = 0.0
-        if t >= p.t2_s:
+        if self.guard is None and self._psi_untrusted(m, t):
+            last_ref = self._last_h13_ref if self._last_h13_ref is not None else m.h13
+            self.guard = (t, last_ref, max(p.t2_s - t, 1.0))
+        if self.guard is not None:
+            t_g, h13_g, span = self.guard
+            h13_ref, h13_rate = cosine_blend(t - t_g, h13_g, 0.0, span)
+        elif t >= p.t2_s:
             h13_ref = 0.0
         elif self.case == 2 and t <= p.t1_s:
             h13_ref, h13_rate = cosine_blend(t, self.h13_0, CASE2_INTERMEDIATE * self.h13_0, p.t1_s)
@@ -275,6 +298,7 @@ class SeedController:
                 h13_rate = beta * psi_rate
         if math.isfinite(m.psi):
             self._last_psi = (m.t, m.psi)
+        self._last_h13_ref = h13_ref
         v, w = seed_law(
             m.h13, m.h33, h13_ref, h33_ref, h13_rate, h33_rate, p, self.alpha_x, beta, g
         )
@@ -288,6 +312,7 @@ class SeedController:
             "e_h33": h33_ref - m.h33,
             "psi_rate": psi_rate,
             "spike": float(spike),
+            "psi_guard": float(self.guard is not None),
         }
         if not (math.isfinite(v) and math.isfinite(w)):
             return Command.stop(

@@ -18,7 +18,7 @@ from hbvs.errors import ConfigError
 from hbvs.geometry import Pose, wrap_angle
 from hbvs.loop import RunResult, run_loop
 from hbvs.runlog import RunLog
-from hbvs.sim.model import ModelSensor
+from hbvs.sim.build import build_camera, build_scene, build_sensor
 from hbvs.sim.world import SimDrive, World, visibility_problem
 
 
@@ -32,6 +32,33 @@ def build_controller(config: SimConfig, alpha_x: float) -> Controller:
 def pose_error(pose: Pose) -> tuple[float, float]:
     """Distance (m) and absolute heading error (deg) of a pose from the target ``(0, 0, 0)``."""
     return math.hypot(pose.x, pose.z), abs(math.degrees(float(wrap_angle(pose.phi))))
+
+
+def _video_hook(
+    config: SimConfig, world: World, sensor: object, path: Path, closers: list
+) -> Callable[[int, float, Command], None]:
+    """A step hook that writes one video frame per step."""
+    from hbvs.sim.render import Renderer
+    from hbvs.sim.sensors import ImageSensor, draw_camera_panel
+    from hbvs.sim.video import TopDownView, VideoWriter, compose
+
+    cam = world.camera
+    top = TopDownView(world.wall, world.start, cam.height, cam.hfov)
+    writer = VideoWriter(path, config.loop.rate_hz, (cam.width + cam.height, cam.height))
+    closers.append(writer.close)
+    renderer = None if isinstance(sensor, ImageSensor) else Renderer(build_scene(config).scene, cam)
+
+    def hook(k: int, t: float, command: Command) -> None:
+        if isinstance(sensor, ImageSensor):
+            panel = draw_camera_panel(sensor.last_image, sensor.last_estimate, cam)
+        else:
+            panel = draw_camera_panel(renderer.render(world.pose), None, cam)
+        caption = (
+            f"t {t:6.1f} s  v {command.v:+.3f} m/s  w {command.w:+.3f} rad/s  {command.status}"
+        )
+        writer.write(compose(panel, top.draw(world.pose), caption))
+
+    return hook
 
 
 def summarise(
@@ -71,11 +98,15 @@ def simulate(
     *,
     figures: bool = True,
     on_step: Callable[[int, float, Command], None] | None = None,
+    video: Path | None = None,
+    progress: bool = False,
 ) -> dict[str, Any]:
     """Run one simulation; with ``out_dir``, write its run folder.
 
     The run folder holds ``config.toml`` (the resolved configuration), ``log.csv`` (one row a
-    step, written as the run goes), ``summary.json`` and, with ``figures``, the plots.
+    step, written as the run goes), ``summary.json`` and, with ``figures``, the plots. With
+    ``video`` an MP4 of the camera view beside the path is written; ``progress`` shows a bar on
+    stderr.
 
     Returns
     -------
@@ -87,12 +118,12 @@ def simulate(
     ConfigError
         The start pose cannot see the wall at all.
     """
-    camera = config.camera.camera()
+    camera = build_camera(config)
     world = World(camera, config.scene.wall(), config.start.pose())
     if problem := visibility_problem(world.start, world.wall):
         raise ConfigError(f"the start pose cannot see the wall ({problem}): choose another start")
     rng = np.random.default_rng(config.random_seed)
-    sensor = ModelSensor(world, config.noise.homography_px, config.noise.epipole_px, rng)
+    sensor = build_sensor(config, world, rng)
     controller = build_controller(config, camera.alpha_x)
     drive = SimDrive(world, config.robot.drive())
     log = None
@@ -101,12 +132,30 @@ def simulate(
         out_dir.mkdir(parents=True, exist_ok=True)
         (out_dir / "config.toml").write_text(dump_config(config), encoding="utf-8")
         log = RunLog(out_dir / "log.csv", controller.telemetry_fields)
+    hooks: list[Callable[[int, float, Command], None]] = [on_step] if on_step else []
+    closers: list[Callable[[], None]] = []
+    if progress:
+        from tqdm import tqdm
+
+        total = int(config.loop.duration_s * config.loop.rate_hz) + 1
+        bar = tqdm(total=total, unit="step", desc=f"simulate ({config.fidelity})", leave=False)
+        hooks.append(lambda k, t, c: bar.update(1))
+        closers.append(bar.close)
+    if video is not None:
+        hooks.append(_video_hook(config, world, sensor, Path(video), closers))
+
+    def step(k: int, t: float, command: Command) -> None:
+        for hook in hooks:
+            hook(k, t, command)
+
     started = time.perf_counter()
     try:
-        result = run_loop(sensor, controller, drive, config.loop.timing(), log, on_step)
+        result = run_loop(sensor, controller, drive, config.loop.timing(), log, step)
     finally:
         if log is not None:
             log.close()
+        for close in closers:
+            close()
     wall_s = time.perf_counter() - started
     summary = summarise(config, result, world.pose, getattr(controller, "case", 0), wall_s)
     if out_dir is not None:

@@ -14,141 +14,32 @@ Points are undistorted before estimation when the camera has lens distortion.
 
 from __future__ import annotations
 
-import math
 import time
-from collections import deque
-from dataclasses import dataclass, field
-from typing import Literal
 
 import cv2
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
 from hbvs.camera import Camera
-from hbvs.errors import EstimationError, GeometryError
-from hbvs.geometry import (
-    ScaledPose,
-    decompose_planar,
-    euclidean_homography,
-    normal_candidates,
-    normalise_homography,
-    psi_from_epipole,
-    transfer_points,
-)
+from hbvs.errors import EstimationError
+from hbvs.geometry import transfer_points
 from hbvs.imageio import to_grey
 from hbvs.measurement import Measurement
-from hbvs.vision.epipolar import (
-    FundamentalParams,
-    epipoles_from_fundamental,
-    fit_fundamental_robust,
-)
-from hbvs.vision.features import (
-    FeatureParams,
-    Features,
-    Matches,
-    TargetMatcher,
-    detect,
-    make_detector,
-)
-from hbvs.vision.homography import (
-    HomographyFit,
-    HomographyParams,
-    fit_homography_dlt,
-    fit_homography_robust,
-)
-from hbvs.vision.rig import Rig, RigParams
+from hbvs.vision.features import Features, TargetMatcher, detect, make_detector
+from hbvs.vision.homography import fit_homography_dlt, fit_homography_robust
+from hbvs.vision.interpret import Estimate, Interpreter, NormalTracker
+from hbvs.vision.params import EpipoleSource, EstimatorParams
+from hbvs.vision.rig import Rig
 
-EpipoleSource = Literal["homography", "fundamental", "rig"]
-#: Scaled translation below which the homography gives no epipole (the centres nearly coincide).
-MIN_SCALED_TRANSLATION = 1e-4
-#: Candidate normals closer than this (radians of tilt) do not tell the true one apart.
-MIN_NORMAL_SEPARATION = math.radians(3.0)
+__all__ = [
+    "EpipoleSource",
+    "Estimate",
+    "Estimator",
+    "EstimatorParams",
+    "NormalTracker",
+    "estimate_pair",
+]
+
 _LK_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01)
-
-
-class EstimatorParams(BaseModel):
-    """Everything the vision front end needs besides the images and the camera."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    features: FeatureParams = FeatureParams()
-    homography: HomographyParams = HomographyParams()
-    epipoles: EpipoleSource = Field("homography", description="where the epipoles come from")
-    fundamental: FundamentalParams = FundamentalParams()
-    rig: RigParams = RigParams()
-    wall_tilt_deg: float = Field(0.0, gt=-80, lt=80, description="prior on the wall's turn")
-    estimate_normal: bool = Field(True, description="learn the wall's normal from the frames")
-    refine_passes: int = Field(
-        1, ge=0, le=3, description="rectify-and-track passes that remove perspective bias"
-    )
-    mask: list[tuple[int, int, int, int]] = Field(
-        default_factory=list, description="target regions (x, y, w, h) to leave out"
-    )
-
-
-class NormalTracker:
-    """Which wall normal the frames agree on.
-
-    Each translating frame gives two candidate normal ratios ``n_x / n_z``; the true one is the
-    same in every frame, the spurious one moves with the translation. The anchor is the
-    candidate value whose median distance to the nearest candidate of every remembered frame is
-    smallest; the estimate is the median, over frames, of each frame's candidate nearest the
-    anchor. With a single frame the candidate nearer the prior is taken; before any frame
-    separates its candidates, the prior itself.
-    """
-
-    def __init__(self, prior_ratio: float, memory: int = 60) -> None:
-        self.prior = prior_ratio
-        self.frames: deque[tuple[float, float]] = deque(maxlen=memory)
-        self.estimate = prior_ratio
-
-    def update(self, candidates: list[tuple[float, float]]) -> float:
-        """Add one frame's candidates; return the current estimate of ``n_x / n_z``."""
-        if len(candidates) == 2:
-            a, b = (math.atan(r) for _, r in candidates)
-            if abs(a - b) >= MIN_NORMAL_SEPARATION:
-                self.frames.append((a, b))
-        if not self.frames:
-            return self.prior
-        pool = np.array(self.frames)
-        if len(pool) == 1:  # one frame cannot tell: the candidate nearer the prior
-            anchor = pool[0][int(np.argmin(np.abs(pool[0] - math.atan(self.prior))))]
-        else:  # the candidate value every frame comes closest to
-            values = pool.ravel()
-            cost = [np.median(np.min(np.abs(pool - v), axis=1)) for v in values]
-            anchor = values[int(np.argmin(cost))]
-        # each frame votes with its candidate nearest the anchor; the median is the estimate
-        picks = pool[np.arange(len(pool)), np.argmin(np.abs(pool - anchor), axis=1)]
-        self.estimate = math.tan(float(np.median(picks)))
-        return self.estimate
-
-
-@dataclass
-class Estimate:
-    """Everything the front end found in one image (for the CLI, drawings and logs).
-
-    Attributes
-    ----------
-    measurement : Measurement
-        What the controller gets.
-    H_pixels : numpy.ndarray or None
-        Pixel homography ``H_cur_from_target`` (undistorted pixels), ``[2][2] = 1``.
-    fit : HomographyFit or None
-        Matches, inliers and residual of the robust fit.
-    matches : Matches or None
-        The correspondences (undistorted pixels).
-    wall_tilt : float or None
-        The wall's turn (radians) the decomposition used.
-    timings_s : dict of str to float
-        Seconds spent per stage: features, matching, fit, epipoles.
-    """
-
-    measurement: Measurement
-    H_pixels: np.ndarray | None = None
-    fit: HomographyFit | None = None
-    matches: Matches | None = None
-    wall_tilt: float | None = None
-    timings_s: dict[str, float] = field(default_factory=dict)
 
 
 class Estimator:
@@ -201,9 +92,8 @@ class Estimator:
         self._matcher = TargetMatcher(self.target, params.features)
         self._target_grey: np.ndarray | None = None
         self._track_points: np.ndarray | None = None
-        self.normals = NormalTracker(math.tan(math.radians(params.wall_tilt_deg)))
+        self.interpreter = Interpreter(camera, params, self.rig)
         self._frame = 0
-        self._held: tuple[float, float, str] | None = None  # last rig epipoles
 
     @property
     def size(self) -> tuple[int, int]:
@@ -257,7 +147,9 @@ class Estimator:
             return Estimate(Measurement.invalid(t, str(exc)), matches=matches, timings_s=timings)
         timings["fit"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        est = self._measurement(t, frame, image, H, fit, matches)
+        est = self.interpreter.interpret(
+            t, frame, H, fit, matches, lambda: self.rig.find(image, self._distorted_homography(H))
+        )
         timings["epipoles"] = time.perf_counter() - t0
         est.timings_s = timings
         return est
@@ -307,81 +199,6 @@ class Estimator:
         keep = mask.ravel().astype(bool)
         out = H @ fit_homography_dlt(src[keep], dst[keep])
         return out / out[2, 2]
-
-    def _measurement(
-        self,
-        t: float,
-        frame: int,
-        image: np.ndarray,
-        H: np.ndarray,
-        fit: HomographyFit,
-        matches: Matches,
-    ) -> Estimate:
-        cam = self.camera
-        quality = {"matches": fit.matches, "inliers": fit.n_inliers, "rms_px": fit.rms_px}
-        try:
-            Hn = normalise_homography(H, cam.principal_point)
-            M = euclidean_homography(H, cam.K)
-            if self.params.estimate_normal:
-                ratio = self.normals.update(normal_candidates(M))
-            else:
-                ratio = self.normals.prior
-            pose = decompose_planar(M, ratio)
-        except GeometryError as exc:
-            m = Measurement.invalid(t, f"degenerate homography: {exc}")
-            return Estimate(m, H, fit, matches)
-        e_cx, e_tx, reason = self._epipoles(frame, image, H, matches, fit, pose)
-        finite = math.isfinite(e_cx) and math.isfinite(e_tx)
-        m = Measurement(
-            t=t,
-            valid=True,
-            H=Hn,
-            e_cx=e_cx,
-            e_tx=e_tx,
-            psi=psi_from_epipole(e_tx, cam.alpha_x) if math.isfinite(e_tx) else math.nan,
-            epipole_reason="" if finite else reason,
-            pose_scaled=pose,
-            **quality,
-        )
-        return Estimate(m, H, fit, matches, math.atan(ratio))
-
-    def _epipoles(
-        self,
-        frame: int,
-        image: np.ndarray,
-        H: np.ndarray,
-        matches: Matches,
-        fit: HomographyFit,
-        pose: ScaledPose,
-    ) -> tuple[float, float, str]:
-        nan = math.nan
-        source = self.params.epipoles
-        if source == "homography":
-            if math.hypot(pose.x_over_d, pose.z_over_d) < MIN_SCALED_TRANSLATION:
-                return nan, nan, "the camera is at the target position: the epipoles are undefined"
-            e_cx, e_tx = pose.epipoles(self.camera.alpha_x)
-            return e_cx, e_tx, "an epipole is at infinity"
-        x0 = self.camera.principal_point[0]
-        if source == "fundamental":
-            try:
-                F = fit_fundamental_robust(
-                    matches.target, matches.current, self.params.fundamental, H
-                )
-            except EstimationError as exc:
-                return nan, nan, str(exc)
-            e_c, e_t = epipoles_from_fundamental(F.F)
-            return float(e_c[0] - x0), float(e_t[0] - x0), "an epipole is at infinity"
-        # rig: every N-th frame, held in between
-        assert self.rig is not None
-        if frame % self.params.rig.every == 0 or self._held is None:
-            try:
-                H_raw = self._distorted_homography(H)
-                rig = self.rig.epipoles(image, H_raw)
-                self._held = (rig.e_cx, rig.e_tx, "")
-            except EstimationError as exc:
-                self._held = None
-                return nan, nan, str(exc)
-        return self._held
 
     def _distorted_homography(self, H: np.ndarray) -> np.ndarray:
         """A homography good enough to predict raw (distorted) rig corners from raw ones."""

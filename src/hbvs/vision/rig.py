@@ -66,8 +66,42 @@ def _pose(obj: np.ndarray, corners: np.ndarray, camera: Camera) -> tuple[np.ndar
     return cv2.Rodrigues(rvec)[0], tvec.ravel()
 
 
-class Rig:
-    """A checkerboard in the target image, tracked into current images.
+class RigModel:
+    """A board of known geometry seen in the target image: epipoles from its corners.
+
+    Parameters
+    ----------
+    target_corners : numpy.ndarray
+        The board's inner corners in the target image, N x 2 pixels (raw, as the camera sees).
+    camera : Camera
+        Intrinsics and distortion.
+    params : RigParams
+        Board geometry.
+    """
+
+    def __init__(self, target_corners: np.ndarray, camera: Camera, params: RigParams) -> None:
+        self.params = params
+        self.camera = camera
+        self.target_corners = np.asarray(target_corners, dtype=float).reshape(-1, 2)
+        self.object_points = board_points(params.pattern, params.square_m)
+        self.R_t, self.t_t = _pose(self.object_points, self.target_corners, camera)
+
+    def epipoles(self, corners: np.ndarray) -> RigEpipoles:
+        """Epipoles from the board's corners in a current image (same order as the target's)."""
+        R_c, t_c = _pose(self.object_points, corners, self.camera)
+        # camera centres in the board frame, then each in the other camera's frame
+        centre_c = -R_c.T @ t_c
+        centre_t = -self.R_t.T @ self.t_t
+        X = self.R_t @ centre_c + self.t_t  # current centre, target camera frame
+        Y = R_c @ centre_t + t_c  # target centre, current camera frame
+        fx = self.camera.alpha_x
+        e_tx = fx * X[0] / X[2] if X[2] != 0 else math.copysign(math.inf, X[0])
+        e_cx = fx * Y[0] / Y[2] if Y[2] != 0 else math.copysign(math.inf, Y[0])
+        return RigEpipoles(float(e_cx), float(e_tx), X)
+
+
+class Rig(RigModel):
+    """A checkerboard found in the target image and tracked into current images.
 
     Parameters
     ----------
@@ -85,18 +119,13 @@ class Rig:
     """
 
     def __init__(self, target_image: np.ndarray, camera: Camera, params: RigParams) -> None:
-        self.params = params
-        self.camera = camera
-        grey = to_grey(target_image)
-        corners = find_board(grey, params.pattern)
+        corners = find_board(to_grey(target_image), params.pattern)
         if corners is None:
             raise EstimationError(
                 f"the {params.cols}x{params.rows} rig was not found in the target image: "
                 "check the rig's inner-corner counts, or choose another epipole source"
             )
-        self.target_corners = corners
-        self.object_points = board_points(params.pattern, params.square_m)
-        self.R_t, self.t_t = _pose(self.object_points, corners, camera)
+        super().__init__(corners, camera, params)
 
     def mask(self, shape: tuple[int, int]) -> np.ndarray:
         """An 8-bit mask of the target image that is 0 on the board (and a margin), else 255."""
@@ -112,8 +141,8 @@ class Rig:
         cv2.fillConvexPoly(m, np.round(poly).astype(np.int32), 0)
         return m
 
-    def epipoles(self, image: np.ndarray, H_pixels: np.ndarray) -> RigEpipoles:
-        """Epipoles of a current image, with ``H_pixels`` the target-to-current homography.
+    def find(self, image: np.ndarray, H_pixels: np.ndarray) -> np.ndarray:
+        """The board's corners in a current image: predicted through ``H``, then refined.
 
         Raises
         ------
@@ -125,28 +154,19 @@ class Rig:
         h, w = grey.shape
         predicted = transfer_points(H_pixels, self.target_corners)
         margin = 4.0
-        if (
-            (predicted.min(axis=0) < margin).any()
-            or (predicted[:, 0] > w - 1 - margin).any()
-            or (predicted[:, 1] > h - 1 - margin).any()
-        ):
+        lo, hi = predicted.min(axis=0), predicted.max(axis=0)
+        if lo[0] < margin or lo[1] < margin or hi[0] > w - 1 - margin or hi[1] > h - 1 - margin:
             raise EstimationError("the rig is not fully in view")
-        spacing = np.median(
-            np.linalg.norm(np.diff(predicted.reshape(self.params.rows, -1, 2), axis=1), axis=2)
-        )
+        rows = predicted.reshape(self.params.rows, -1, 2)
+        spacing = float(np.median(np.linalg.norm(np.diff(rows, axis=1), axis=2)))
         win = int(np.clip(spacing * 0.4, 2, 11))
         refined = cv2.cornerSubPix(
             grey, predicted.astype(np.float32).reshape(-1, 1, 2), (win, win), (-1, -1), _SUBPIX
         ).reshape(-1, 2)
         if np.median(np.linalg.norm(refined - predicted, axis=1)) > 0.5 * spacing:
             raise EstimationError("the rig corners could not be refined (blur or occlusion)")
-        R_c, t_c = _pose(self.object_points, refined, self.camera)
-        # camera centres in the board frame, then each in the other camera's frame
-        centre_c = -R_c.T @ t_c
-        centre_t = -self.R_t.T @ self.t_t
-        X = self.R_t @ centre_c + self.t_t  # current centre, target camera frame
-        Y = R_c @ centre_t + t_c  # target centre, current camera frame
-        fx = self.camera.alpha_x
-        e_tx = fx * X[0] / X[2] if X[2] != 0 else math.copysign(math.inf, X[0])
-        e_cx = fx * Y[0] / Y[2] if Y[2] != 0 else math.copysign(math.inf, Y[0])
-        return RigEpipoles(float(e_cx), float(e_tx), X)
+        return refined.astype(float)
+
+    def epipoles_in(self, image: np.ndarray, H_pixels: np.ndarray) -> RigEpipoles:
+        """Epipoles of a current image, with ``H_pixels`` the target-to-current homography."""
+        return self.epipoles(self.find(image, H_pixels))

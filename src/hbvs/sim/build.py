@@ -1,0 +1,136 @@
+"""Build the simulated world and its sensor from a configuration."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hbvs.camera import Camera
+from hbvs.config import SimConfig
+from hbvs.errors import ConfigError, EstimationError
+from hbvs.geometry import Pose
+from hbvs.imageio import read_image
+from hbvs.loop import Sensor
+from hbvs.sim.model import ModelSensor
+from hbvs.sim.render import Renderer
+from hbvs.sim.scene import (
+    Scene,
+    TexturedPlane,
+    add_rig,
+    load_texture,
+    newspaper_texture,
+    wall_plane,
+)
+from hbvs.sim.sensors import ImageSensor, PointsSensor, project, sample_wall_points
+from hbvs.sim.world import World
+from hbvs.vision.estimator import Estimator
+from hbvs.vision.interpret import Interpreter
+from hbvs.vision.rig import RigModel
+
+
+def build_camera(config: SimConfig) -> Camera:
+    """The simulated camera: ideal intrinsics of the field of view, the configured distortion."""
+    ideal = config.camera.camera()
+    return Camera(ideal.width, ideal.height, ideal.K, np.array(config.sensor.distortion))
+
+
+@dataclass(frozen=True)
+class SimScene:
+    """The rendered scene and, with a rig, its inner corners in the target frame.
+
+    Attributes
+    ----------
+    scene : Scene
+        Planes and background.
+    wall : TexturedPlane
+        The wall (the first plane).
+    rig_points : numpy.ndarray or None
+        The rig's inner corners, row by row, N x 3 metres (target frame).
+    """
+
+    scene: Scene
+    wall: TexturedPlane
+    rig_points: np.ndarray | None
+
+
+def build_scene(config: SimConfig) -> SimScene:
+    """The wall with its texture (generated or loaded) and the optional rig."""
+    sc = config.scene
+    wall = sc.wall()
+    if sc.texture == "newspaper":
+        w = int(round(sc.wall_width_m * sc.texture_px_per_m))
+        h = int(round(sc.wall_height_m * sc.texture_px_per_m))
+        texture = newspaper_texture(w, h, sc.texture_seed)
+    else:
+        texture = load_texture(Path(sc.texture))
+    plane = wall_plane(wall, texture)
+    rig_points = None
+    if sc.rig:
+        rp = config.vision.rig
+        centre_px = (
+            (texture.shape[1] - 1) / 2 + sc.rig_x_m * plane.ppm,
+            (texture.shape[0] - 1) / 2 + sc.rig_y_m * plane.ppm,
+        )
+        plane = wall_plane(
+            wall, add_rig(texture, plane.ppm, rp.cols, rp.rows, rp.square_m, centre_px)
+        )
+        centre = wall.centre + sc.rig_x_m * wall.horizontal_axis + np.array([0.0, sc.rig_y_m, 0.0])
+        gx, gy = np.meshgrid(
+            np.arange(rp.cols) - (rp.cols - 1) / 2, np.arange(rp.rows) - (rp.rows - 1) / 2
+        )
+        rig_points = (
+            centre
+            + np.outer(gx.ravel() * rp.square_m, wall.horizontal_axis)
+            + np.outer(gy.ravel() * rp.square_m, [0.0, 1.0, 0.0])
+        )
+    return SimScene(Scene((plane,), sc.background), plane, rig_points)
+
+
+def build_sensor(
+    config: SimConfig, world: World, rng: np.random.Generator, sim_scene: SimScene | None = None
+) -> Sensor:
+    """The sensor of the configured fidelity, looking at ``world``.
+
+    Raises
+    ------
+    ConfigError
+        The target image cannot be used (too little texture, rig not found, wrong size).
+    """
+    if config.fidelity == "model":
+        return ModelSensor(world, config.noise.homography_px, config.noise.epipole_px, rng)
+    sim_scene = sim_scene or build_scene(config)
+    if config.vision.epipoles == "rig" and sim_scene.rig_points is None:
+        raise ConfigError("the rig epipole source needs a rig in the scene: add --rig")
+    if config.fidelity == "points":
+        rig = None
+        if sim_scene.rig_points is not None:
+            target_corners, _ = project(world.camera, Pose(0.0, 0.0, 0.0), sim_scene.rig_points)
+            noisy = target_corners + rng.normal(0.0, config.points.noise_px, target_corners.shape)
+            rig = RigModel(noisy, world.camera, config.vision.rig)
+        wall = world.wall
+        points = sample_wall_points(
+            wall.width_m, wall.height_m, wall.centre, wall.horizontal_axis, config.points.count, rng
+        )
+        return PointsSensor(
+            world,
+            points,
+            Interpreter(world.camera, config.vision, rig),
+            config.points.noise_px,
+            config.points.outlier_fraction,
+            config.vision.homography,
+            config.faults,
+            rng,
+            sim_scene.rig_points,
+        )
+    renderer = Renderer(sim_scene.scene, world.camera, config.sensor.effects(), rng)
+    if config.scene.target_image:
+        target = read_image(Path(config.scene.target_image), grey=True)
+    else:
+        target = renderer.render(Pose(0.0, 0.0, 0.0))
+    try:
+        estimator = Estimator(target, world.camera, config.vision)
+    except EstimationError as exc:
+        raise ConfigError(f"the target image cannot be used: {exc}") from None
+    return ImageSensor(world, renderer, estimator, config.sensor.effects(), config.faults, rng)

@@ -1,0 +1,236 @@
+"""From a fitted homography (and its matches) to the controller's Measurement.
+
+Shared by every front end that produces a homography: the image estimator and the simulator's
+points mode. It keeps the state that spans frames: the wall-normal tracker and the held rig
+epipoles.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hbvs.camera import Camera
+from hbvs.errors import EstimationError, GeometryError
+from hbvs.geometry import (
+    ScaledPose,
+    decompose_planar,
+    euclidean_homography,
+    normal_candidates,
+    normalise_homography,
+    psi_from_epipole,
+)
+from hbvs.measurement import Measurement
+from hbvs.vision.epipolar import epipoles_from_fundamental, fit_fundamental_robust
+from hbvs.vision.features import Matches
+from hbvs.vision.homography import HomographyFit
+from hbvs.vision.params import EstimatorParams
+from hbvs.vision.rig import RigModel
+
+#: Scaled translation below which the homography gives no epipole (the centres nearly coincide).
+MIN_SCALED_TRANSLATION = 1e-4
+#: Candidate normals closer than this (radians of tilt) do not tell the true one apart.
+MIN_NORMAL_SEPARATION = math.radians(3.0)
+#: A frame whose candidates all lie this close (radians) to a remembered frame's adds nothing.
+MIN_VIEW_CHANGE = math.radians(1.0)
+#: Candidates of two frames this close (radians) count as the same normal.
+CONSENSUS_TOL = math.radians(1.5)
+
+
+class NormalTracker:
+    """Which wall normal the frames agree on.
+
+    Each translating frame gives two candidate normal ratios ``n_x / n_z``; the true one is the
+    same in every frame, the spurious one moves with the translation (frames that repeat a
+    remembered pair are skipped). The anchor is the candidate value that the most frames have a
+    candidate close to (ties: the one they agree on most tightly), provided it has at least
+    twice the support of any rival; otherwise (a straight approach keeps the spurious normal
+    steady too) it is the latest frame's candidate nearer the prior. The estimate is the median
+    of the frames' candidates close to the anchor. With a single frame the candidate nearer the
+    prior is taken; before any frame separates its candidates, the prior itself.
+    """
+
+    def __init__(self, prior_ratio: float, memory: int = 60) -> None:
+        self.prior = prior_ratio
+        self.frames: deque[tuple[float, float]] = deque(maxlen=memory)
+        self.estimate = prior_ratio
+
+    def _new_view(self, a: float, b: float) -> bool:
+        """Whether a candidate pair differs from every remembered one (in some candidate).
+
+        Frames from (nearly) the same pose repeat both candidates, the spurious one included,
+        and would make it look as constant as the true one: they are not remembered.
+        """
+        for p, q in self.frames:
+            same = max(abs(a - p), abs(b - q)) < MIN_VIEW_CHANGE
+            swapped = max(abs(a - q), abs(b - p)) < MIN_VIEW_CHANGE
+            if same or swapped:
+                return False
+        return True
+
+    def update(self, candidates: list[tuple[float, float]]) -> float:
+        """Add one frame's candidates; return the current estimate of ``n_x / n_z``."""
+        if len(candidates) == 2:
+            a, b = (math.atan(r) for _, r in candidates)
+            if abs(a - b) >= MIN_NORMAL_SEPARATION and self._new_view(a, b):
+                self.frames.append((a, b))
+        if not self.frames:
+            return self.prior
+        pool = np.array(self.frames)
+        prior = math.atan(self.prior)
+        if len(pool) == 1:  # one frame cannot tell: the candidate nearer the prior
+            anchor = pool[0][int(np.argmin(np.abs(pool[0] - prior)))]
+        else:  # the candidate value that most frames have a candidate close to
+            values = pool.ravel()
+            dist = np.array([np.min(np.abs(pool - v), axis=1) for v in values])
+            support = np.sum(dist < CONSENSUS_TOL, axis=1)
+            spread = np.median(dist, axis=1)
+            # most support first, then the tightest agreement
+            best = int(np.lexsort((spread, -support))[0])
+            anchor = values[best]
+            rivals = np.abs(values - anchor) > 2 * CONSENSUS_TOL
+            rival_support = int(support[rivals].max()) if rivals.any() else 0
+            if support[best] < 2 * rival_support + 1:
+                # not decisive (a straight approach keeps the spurious normal steady too):
+                # the latest frame's candidate nearer the prior
+                anchor = pool[-1][int(np.argmin(np.abs(pool[-1] - prior)))]
+        # each frame votes with its candidate nearest the anchor, if close enough; the median
+        nearest = pool[np.arange(len(pool)), np.argmin(np.abs(pool - anchor), axis=1)]
+        picks = nearest[np.abs(nearest - anchor) < CONSENSUS_TOL]
+        self.estimate = math.tan(float(np.median(picks)))
+        return self.estimate
+
+
+@dataclass
+class Estimate:
+    """Everything the front end found in one image (for the CLI, drawings and logs).
+
+    Attributes
+    ----------
+    measurement : Measurement
+        What the controller gets.
+    H_pixels : numpy.ndarray or None
+        Pixel homography ``H_cur_from_target`` (undistorted pixels), ``[2][2] = 1``.
+    fit : HomographyFit or None
+        Matches, inliers and residual of the robust fit.
+    matches : Matches or None
+        The correspondences (undistorted pixels).
+    wall_tilt : float or None
+        The wall's turn (radians) the decomposition used.
+    timings_s : dict of str to float
+        Seconds spent per stage: features, matching, fit, epipoles.
+    """
+
+    measurement: Measurement
+    H_pixels: np.ndarray | None = None
+    fit: HomographyFit | None = None
+    matches: Matches | None = None
+    wall_tilt: float | None = None
+    timings_s: dict[str, float] = field(default_factory=dict)
+
+
+class Interpreter:
+    """Decomposes homographies into measurements, frame after frame.
+
+    Parameters
+    ----------
+    camera : Camera
+        Intrinsics.
+    params : EstimatorParams
+        Epipole source, wall-normal prior, fundamental and rig settings.
+    rig : RigModel or None
+        The board, for the ``rig`` source.
+    """
+
+    def __init__(self, camera: Camera, params: EstimatorParams, rig: RigModel | None) -> None:
+        if params.epipoles == "rig" and rig is None:
+            raise EstimationError("the rig epipole source needs a rig in the target view")
+        self.camera = camera
+        self.params = params
+        self.rig = rig
+        self.normals = NormalTracker(math.tan(math.radians(params.wall_tilt_deg)))
+        self._held: tuple[float, float, str] | None = None  # last rig epipoles
+
+    def interpret(
+        self,
+        t: float,
+        frame: int,
+        H: np.ndarray,
+        fit: HomographyFit,
+        matches: Matches,
+        rig_corners: Callable[[], np.ndarray] | None = None,
+    ) -> Estimate:
+        """The estimate of one frame from its pixel homography ``H_cur_from_target``.
+
+        ``rig_corners`` gives the board's corners in the current image (called only on the
+        frames where the rig is used).
+        """
+        cam = self.camera
+        quality = {"matches": fit.matches, "inliers": fit.n_inliers, "rms_px": fit.rms_px}
+        try:
+            Hn = normalise_homography(H, cam.principal_point)
+            M = euclidean_homography(H, cam.K)
+            if self.params.estimate_normal:
+                ratio = self.normals.update(normal_candidates(M))
+            else:
+                ratio = self.normals.prior
+            pose = decompose_planar(M, ratio)
+        except GeometryError as exc:
+            return Estimate(
+                Measurement.invalid(t, f"degenerate homography: {exc}"), H, fit, matches
+            )
+        e_cx, e_tx, reason = self._epipoles(frame, H, matches, pose, rig_corners)
+        finite = math.isfinite(e_cx) and math.isfinite(e_tx)
+        m = Measurement(
+            t=t,
+            valid=True,
+            H=Hn,
+            e_cx=e_cx,
+            e_tx=e_tx,
+            psi=psi_from_epipole(e_tx, cam.alpha_x) if math.isfinite(e_tx) else math.nan,
+            epipole_reason="" if finite else reason,
+            pose_scaled=pose,
+            **quality,
+        )
+        return Estimate(m, H, fit, matches, math.atan(ratio))
+
+    def _epipoles(
+        self,
+        frame: int,
+        H: np.ndarray,
+        matches: Matches,
+        pose: ScaledPose,
+        rig_corners: Callable[[], np.ndarray] | None,
+    ) -> tuple[float, float, str]:
+        nan = math.nan
+        source = self.params.epipoles
+        if source == "homography":
+            if math.hypot(pose.x_over_d, pose.z_over_d) < MIN_SCALED_TRANSLATION:
+                return nan, nan, "the camera is at the target position: the epipoles are undefined"
+            e_cx, e_tx = pose.epipoles(self.camera.alpha_x)
+            return e_cx, e_tx, "an epipole is at infinity"
+        x0 = self.camera.principal_point[0]
+        if source == "fundamental":
+            try:
+                F = fit_fundamental_robust(
+                    matches.target, matches.current, self.params.fundamental, H
+                )
+            except EstimationError as exc:
+                return nan, nan, str(exc)
+            e_c, e_t = epipoles_from_fundamental(F.F)
+            return float(e_c[0] - x0), float(e_t[0] - x0), "an epipole is at infinity"
+        # rig: every N-th frame, held in between
+        if frame % self.params.rig.every == 0 or self._held is None:
+            try:
+                if self.rig is None or rig_corners is None:
+                    raise EstimationError("no rig corners in this frame")
+                rig = self.rig.epipoles(rig_corners())
+                self._held = (rig.e_cx, rig.e_tx, "")
+            except EstimationError as exc:
+                self._held = None
+                return nan, nan, str(exc)
+        return self._held

@@ -1,0 +1,106 @@
+"""Camera in the loop: the default image-mode run, points against image, reproducibility,
+losing the target, the rig source, the video."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hbvs.config import resolve_config
+from hbvs.runlog import read_log
+from hbvs.sim.run import simulate
+
+
+def _run(out=None, **overrides):
+    return simulate(resolve_config(overrides=overrides), out, figures=False)
+
+
+def _path(folder):
+    log = read_log(folder / "log.csv")
+    return np.array(
+        [
+            [float(log[k][i]) for k in ("t_s", "x_m", "z_m", "phi_deg")]
+            for i in range(len(log["step"]))
+        ]
+    )
+
+
+@pytest.fixture(scope="module")
+def image_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("image")
+    return _run(out), out
+
+
+def test_image_mode_default_start_converges(image_run):
+    s, _ = image_run
+    assert s["fidelity"] == "image" and s["stop_reason"] == "converged"
+    assert s["final_error"]["position_m"] <= 0.01
+    assert s["final_error"]["heading_deg"] <= 0.5
+
+
+def test_points_mode_agrees_with_image_mode(image_run, tmp_path):
+    """Same start and seed: the paths stay within 1.5 cm and 5 deg of each other, both home.
+
+    Points mode (0.5 px noise on fewer, sparser points, 10% outliers) is the noisier of the
+    two; the seed's psi-based reference turns psi noise into heading wobble of a few degrees.
+    """
+    s_img, out_img = image_run
+    s_pts = _run(tmp_path, fidelity="points")
+    assert s_pts["reached_target"]
+    a, b = _path(out_img), _path(tmp_path)
+    n = min(len(a), len(b))
+    assert np.hypot(a[:n, 1] - b[:n, 1], a[:n, 2] - b[:n, 2]).max() < 0.015
+    assert np.abs(a[:n, 3] - b[:n, 3]).max() < 5.0
+    assert abs(s_pts["sim_time_s"] - s_img["sim_time_s"]) < 2.0
+
+
+def test_same_seed_same_run_bit_for_bit(tmp_path):
+    short = {"loop": {"duration_s": 1.5}, "random_seed": 4}
+    _run(tmp_path / "a", **short)
+    _run(tmp_path / "b", **short)
+    _run(tmp_path / "c", **{**short, "random_seed": 5})
+    a = (tmp_path / "a" / "log.csv").read_bytes()
+    assert a == (tmp_path / "b" / "log.csv").read_bytes()
+    assert a != (tmp_path / "c" / "log.csv").read_bytes()
+
+
+def test_losing_the_target_ends_safely_with_the_robot_still(tmp_path):
+    # turned 60 deg to the left, the camera sees only the wall's edge: too few matches
+    s = _run(
+        tmp_path,
+        fidelity="points",
+        start={"x_m": 0.0, "z_m": -0.4, "phi_deg": 60.0},
+        loop={"lost_timeout_s": 1.0},
+    )
+    assert s["stop_reason"] == "target lost"
+    assert "too few" in s["message"]
+    log = read_log(tmp_path / "log.csv")
+    assert all(float(v) == 0.0 for v in log["v"]) and all(float(w) == 0.0 for w in log["w"])
+    assert s["final_pose"] == {"x_m": 0.0, "z_m": -0.4, "phi_deg": pytest.approx(60.0)}
+
+
+def test_rig_source_in_image_mode(tmp_path):
+    s = _run(tmp_path, scene={"rig": True}, vision={"epipoles": "rig"}, loop={"duration_s": 1.0})
+    log = read_log(tmp_path / "log.csv")
+    psi = [float(v) for v in log["psi_deg"] if v]
+    assert len(psi) == len(log["step"]) >= 10  # computed every 4th frame, held in between
+    x, z = float(log["x_m"][0]), float(log["z_m"][0])
+    assert psi[0] == pytest.approx(-math.degrees(math.atan(x / z)), abs=1.0)
+    assert len(set(psi[:4])) == 1 and psi[4] != psi[0]
+    assert s["case"] == 1
+
+
+def test_video_of_a_run(tmp_path):
+    import imageio_ffmpeg
+
+    video = tmp_path / "run.mp4"
+    simulate(
+        resolve_config(overrides={"fidelity": "points", "loop": {"duration_s": 2.0}}),
+        tmp_path,
+        figures=False,
+        video=video,
+    )
+    frames, _ = imageio_ffmpeg.count_frames_and_secs(str(video))
+    assert frames == 21
