@@ -14,3 +14,12 @@ SHARED_DATA = Path(os.environ.get("HBVS_SHARED_DATA", ROOT.parent / "shared" / "
 ALPHA = 500.0
 WALL_D = 0.5
 NZ_OVER_DPI = -1.0 / WALL_D
+
+
+def one_line_error(capsys) -> str:
+    """The single line a failing command printed on stderr (and no traceback)."""
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    return lines[0]

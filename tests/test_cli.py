@@ -10,18 +10,12 @@ import pytest
 
 from hbvs.cli import EXIT_NOT_REACHED, main
 
-
-def _one_line_error(capsys) -> str:
-    err = capsys.readouterr().err
-    assert "Traceback" not in err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    return lines[0]
+from .support import one_line_error
 
 
 def test_simulate_default_writes_the_run_folder(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["simulate", "--fidelity", "model", "--out", str(out)]) == 0
+    assert main(["simulate", "--fidelity", "model", "--controller", "seed", "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "target reached" in text and "case 1" in text
     for name in ("config.toml", "log.csv", "summary.json", "outputs.png", "path.png"):
@@ -57,6 +51,8 @@ def test_negative_start_values_and_not_reached_exit_status(tmp_path, capsys):
             "simulate",
             "--fidelity",
             "model",
+            "--controller",
+            "seed",
             "--start",
             "-0.05,-0.50,-5",
             "--out",
@@ -92,7 +88,7 @@ def test_bad_command_lines(tmp_path, capsys, args, match):
     with pytest.raises(SystemExit) as info:
         main(["simulate", "--fidelity", "model", "--out", str(tmp_path), *args])
     assert info.value.code == 2
-    assert match in _one_line_error(capsys)
+    assert match in one_line_error(capsys)
 
 
 @pytest.mark.parametrize(
@@ -114,18 +110,18 @@ def test_bad_config_files(tmp_path, capsys, content, match):
         )
         == 1
     )
-    assert match in _one_line_error(capsys)
+    assert match in one_line_error(capsys)
 
 
 def test_unreadable_config(tmp_path, capsys):
     assert main(["simulate", "--config", str(tmp_path), "--out", str(tmp_path / "o")]) == 1
-    assert "folder" in _one_line_error(capsys)
+    assert "folder" in one_line_error(capsys)
 
 
 def test_refuses_to_overwrite_a_run(tmp_path, capsys):
     (tmp_path / "keep.txt").write_text("x")
     assert main(["simulate", "--fidelity", "model", "--out", str(tmp_path), "--no-figures"]) == 1
-    assert "--overwrite" in _one_line_error(capsys)
+    assert "--overwrite" in one_line_error(capsys)
     assert (
         main(
             [
@@ -148,7 +144,7 @@ def test_plot_redraws_figures(tmp_path, capsys):
     assert main(["plot", str(tmp_path)]) == 0
     assert (tmp_path / "outputs.png").is_file()
     assert main(["plot", str(tmp_path / "missing")]) == 1
-    assert "no log.csv" in _one_line_error(capsys)
+    assert "no log.csv" in one_line_error(capsys)
 
 
 def test_console_entry_point_runs():

@@ -12,14 +12,7 @@ from hbvs.cli import main
 from hbvs.geometry import Pose
 
 from .scenes import CAMERA, image
-
-
-def _one_line_error(capsys) -> str:
-    err = capsys.readouterr().err
-    assert "Traceback" not in err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    return lines[0]
+from .support import one_line_error
 
 
 @pytest.fixture(scope="module")
@@ -116,7 +109,7 @@ def test_estimate_bad_current_images(pair, capsys, tmp_path, make, match):
         ]
     )
     assert code == 1
-    assert match in _one_line_error(capsys)
+    assert match in one_line_error(capsys)
 
 
 def test_estimate_bad_calibration_file(pair, capsys, tmp_path):
@@ -126,7 +119,7 @@ def test_estimate_bad_calibration_file(pair, capsys, tmp_path):
         ["estimate", str(pair / "target.png"), str(pair / "current.png"), "--calibration", str(bad)]
     )
     assert code == 1
-    assert "3x3" in _one_line_error(capsys)
+    assert "3x3" in one_line_error(capsys)
 
 
 def _write(path, data: bytes):
@@ -180,7 +173,7 @@ def test_calibrate_bad_board(capsys, tmp_path, board, match):
                 str(tmp_path / "c.yaml"),
             ]
         )
-    assert match in _one_line_error(capsys)
+    assert match in one_line_error(capsys)
 
 
 def test_calibrate_wrong_board_size_names_the_views(shared_data, capsys, tmp_path):
@@ -198,4 +191,4 @@ def test_calibrate_wrong_board_size_names_the_views(shared_data, capsys, tmp_pat
         ]
     )
     assert code == 1
-    assert "found in 0 of 3" in _one_line_error(capsys)
+    assert "found in 0 of 3" in one_line_error(capsys)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from collections.abc import Sequence
 from datetime import datetime
@@ -353,6 +354,73 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def parse_grid(text: str) -> tuple[int, int, int]:
+    """``"NX,NZ,NPHI"`` -> three positive counts."""
+    try:
+        values = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3 or min(values) < 1:
+        raise argparse.ArgumentTypeError(f"--grid needs NX,NZ,NPHI (three counts), got {text!r}")
+    return values  # type: ignore[return-value]
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``hbvs sweep``."""
+    import time
+
+    from tqdm import tqdm
+
+    from hbvs.config import read_toml, resolve_config
+    from hbvs.sweep import (
+        Workspace,
+        execute,
+        make_tasks,
+        parse_variants,
+        sample_starts,
+        table,
+        write_outputs,
+    )
+
+    if args.samples is None and args.grid is None:
+        raise ConfigError("give --samples N (random starts) or --grid NX,NZ,NPHI")
+    base: dict[str, Any] = read_toml(args.config) if args.config is not None else {}
+    base = {
+        **base,
+        "fidelity": args.fidelity,
+        "loop": {**base.get("loop", {}), "duration_s": args.duration},
+    }
+    config = resolve_config(overrides=base)  # validated once here
+    starts = sample_starts(config, Workspace(), args.samples, args.grid, args.seed)
+    if not starts:
+        raise ConfigError("no start pose of the workspace has the target in view")
+    variants = parse_variants(args.controllers.split(","), args.epipoles.split(","))
+    tasks = make_tasks(
+        config.model_dump(mode="json", exclude_none=True), variants, starts, args.seeds
+    )
+    out = _prepare_out_dir(args.out, "sweep", args.overwrite)
+    bar = tqdm(total=len(tasks), unit="run", disable=args.json or not sys.stderr.isatty())
+    started = time.perf_counter()
+    rows = execute(tasks, args.workers, args.scheduler, on_result=lambda r: bar.update(1))
+    bar.close()
+    meta = {
+        "fidelity": args.fidelity,
+        "starts": len(starts),
+        "seeds": args.seeds,
+        "runs": len(rows),
+        "workers": args.workers or os.cpu_count(),
+        "scheduler": args.scheduler,
+        "wall_time_s": time.perf_counter() - started,
+    }
+    summary = write_outputs(out, rows, meta)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(table(summary))
+        print(f"{len(rows)} runs in {meta['wall_time_s']:.1f} s; results in {out}")
+    return 0
+
+
 def cmd_config(args: argparse.Namespace) -> int:
     """``hbvs config``: print the default (or a file's resolved) configuration as TOML."""
     from hbvs.config import dump_config, resolve_config
@@ -394,7 +462,11 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--progress", action="store_true", help="show a progress bar (default: on a terminal)"
     )
-    sim.add_argument("--controller", choices=["seed"], help="controller (default: seed)")
+    sim.add_argument(
+        "--controller",
+        choices=["fov_homing", "improved", "seed"],
+        help="fov_homing (default; alias improved) or the report's seed law",
+    )
     sim.add_argument("--k13", type=_positive(float), help="gain on h13 (default 4)")
     sim.add_argument("--k33", type=_positive(float), help="gain on h33 (default 2)")
     sim.add_argument("--t1", type=_positive(float), metavar="SECONDS", help="T1 (default 10 s)")
@@ -484,6 +556,31 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--fix-aspect", action="store_true", help="keep fx / fy = 1")
     cal.add_argument("--json", action="store_true", help="print JSON")
     cal.set_defaults(func=cmd_calibrate)
+
+    sw = sub.add_parser(
+        "sweep",
+        help="many runs over a workspace of start poses: success rates and convergence maps",
+        description="Run controllers from many start poses (x in [-0.25, 0.25] m, z in "
+        "[-0.80, -0.20] m, phi in [-30, 30] deg, where the central half of the target image "
+        "is in view) times noise seeds. Writes runs.csv, summary.json and maps; prints a table.",
+    )
+    sw.add_argument("--controllers", default="fov_homing,seed", help="comma-separated names")
+    sw.add_argument(
+        "--epipoles", default="homography", help="epipole sources for the seed, comma-separated"
+    )
+    sw.add_argument("--fidelity", choices=["model", "points", "image"], default="points")
+    sw.add_argument("--samples", type=_positive(int), metavar="N", help="random starts")
+    sw.add_argument("--grid", type=parse_grid, metavar="NX,NZ,NPHI", help="a grid of starts")
+    sw.add_argument("--seeds", type=_positive(int), default=1, metavar="K", help="noise seeds")
+    sw.add_argument("--seed", type=_non_negative(int), default=0, help="seed of the start draw")
+    sw.add_argument("--duration", type=_positive(float), default=120.0, metavar="SECONDS")
+    sw.add_argument("--workers", type=_positive(int), help="local processes (default: all cores)")
+    sw.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler, e.g. tcp://host:8786")
+    sw.add_argument("--config", type=Path, help="TOML file for everything else")
+    sw.add_argument("--out", type=Path, help="output folder (default runs/sweep-DATE-TIME)")
+    sw.add_argument("--overwrite", action="store_true")
+    sw.add_argument("--json", action="store_true", help="print summary.json")
+    sw.set_defaults(func=cmd_sweep)
 
     config = sub.add_parser(
         "config", help="print the configuration (defaults, or a file's, resolved) as TOML"

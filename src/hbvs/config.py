@@ -16,6 +16,7 @@ import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from hbvs.camera import Camera
+from hbvs.control.fov_homing import FovHomingParams
 from hbvs.control.seed import SeedParams
 from hbvs.errors import ConfigError
 from hbvs.geometry import Pose
@@ -151,8 +152,16 @@ class NoiseConfig(_Section):
 class ControllerConfig(_Section):
     """Which controller, and its parameters."""
 
-    name: Literal["seed"] = Field("seed", description="the controller to run")
+    name: Literal["fov_homing", "seed", "improved"] = Field(
+        "fov_homing", description="fov_homing (recommended; alias improved) or the report's seed"
+    )
     seed: SeedParams = SeedParams()
+    fov_homing: FovHomingParams = FovHomingParams()
+
+    @property
+    def resolved(self) -> str:
+        """The controller's own name, aliases resolved."""
+        return "fov_homing" if self.name == "improved" else self.name
 
 
 class SuccessConfig(_Section):

@@ -35,7 +35,16 @@ def image_run(tmp_path_factory):
 
 def test_image_mode_default_start_converges(image_run):
     s, _ = image_run
-    assert s["fidelity"] == "image" and s["stop_reason"] == "converged"
+    assert s["fidelity"] == "image" and s["controller"] == "fov_homing"
+    assert s["stop_reason"] == "converged" and s["target_in_view"]
+    assert s["final_error"]["position_m"] <= 0.01
+    assert s["final_error"]["heading_deg"] <= 0.5
+
+
+def test_image_mode_seed_law_with_homography_epipoles_converges():
+    """The report's law, fed by the real vision on rendered images at 10 Hz (issue 4)."""
+    s = _run(controller={"name": "seed"})
+    assert s["case"] == 1 and s["stop_reason"] == "converged"
     assert s["final_error"]["position_m"] <= 0.01
     assert s["final_error"]["heading_deg"] <= 0.5
 
@@ -82,7 +91,13 @@ def test_losing_the_target_ends_safely_with_the_robot_still(tmp_path):
 
 
 def test_rig_source_in_image_mode(tmp_path):
-    s = _run(tmp_path, scene={"rig": True}, vision={"epipoles": "rig"}, loop={"duration_s": 1.0})
+    s = _run(
+        tmp_path,
+        scene={"rig": True},
+        vision={"epipoles": "rig"},
+        controller={"name": "seed"},
+        loop={"duration_s": 1.0},
+    )
     log = read_log(tmp_path / "log.csv")
     psi = [float(v) for v in log["psi_deg"] if v]
     assert len(psi) == len(log["step"]) >= 10  # computed every 4th frame, held in between

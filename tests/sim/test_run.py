@@ -1,4 +1,5 @@
-"""Closed-loop simulations in model mode: convergence, the report's starts, reproducibility."""
+"""The seed controller in closed loop, model fidelity: convergence, the report's starts,
+reproducibility, timing and the stop paths."""
 
 from __future__ import annotations
 
@@ -13,7 +14,9 @@ from hbvs.sim.run import simulate
 
 
 def _run(tmp_path=None, **overrides):
+    """A model-fidelity run of the seed controller (the report's law)."""
     overrides.setdefault("fidelity", "model")
+    overrides["controller"] = {"name": "seed", **overrides.get("controller", {})}
     return simulate(resolve_config(overrides=overrides), tmp_path, figures=False)
 
 
@@ -126,7 +129,8 @@ def test_start_that_cannot_see_the_wall_is_refused():
 
 
 def test_run_folder_contents(tmp_path):
-    s = simulate(resolve_config(overrides={"fidelity": "model"}), tmp_path, figures=True)
+    cfg = resolve_config(overrides={"fidelity": "model", "controller": {"name": "seed"}})
+    s = simulate(cfg, tmp_path, figures=True)
     for name in (
         "config.toml",
         "log.csv",

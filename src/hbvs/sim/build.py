@@ -55,6 +55,24 @@ class SimScene:
     rig_points: np.ndarray | None
 
 
+def rig_points(config: SimConfig) -> np.ndarray | None:
+    """The rig's inner corners, row by row, N x 3 metres in the target frame (or ``None``)."""
+    sc = config.scene
+    if not sc.rig:
+        return None
+    rp = config.vision.rig
+    wall = sc.wall()
+    centre = wall.centre + sc.rig_x_m * wall.horizontal_axis + np.array([0.0, sc.rig_y_m, 0.0])
+    gx, gy = np.meshgrid(
+        np.arange(rp.cols) - (rp.cols - 1) / 2, np.arange(rp.rows) - (rp.rows - 1) / 2
+    )
+    return (
+        centre
+        + np.outer(gx.ravel() * rp.square_m, wall.horizontal_axis)
+        + np.outer(gy.ravel() * rp.square_m, [0.0, 1.0, 0.0])
+    )
+
+
 def build_scene(config: SimConfig) -> SimScene:
     """The wall with its texture (generated or loaded) and the optional rig."""
     sc = config.scene
@@ -66,7 +84,6 @@ def build_scene(config: SimConfig) -> SimScene:
     else:
         texture = load_texture(Path(sc.texture))
     plane = wall_plane(wall, texture)
-    rig_points = None
     if sc.rig:
         rp = config.vision.rig
         centre_px = (
@@ -76,16 +93,7 @@ def build_scene(config: SimConfig) -> SimScene:
         plane = wall_plane(
             wall, add_rig(texture, plane.ppm, rp.cols, rp.rows, rp.square_m, centre_px)
         )
-        centre = wall.centre + sc.rig_x_m * wall.horizontal_axis + np.array([0.0, sc.rig_y_m, 0.0])
-        gx, gy = np.meshgrid(
-            np.arange(rp.cols) - (rp.cols - 1) / 2, np.arange(rp.rows) - (rp.rows - 1) / 2
-        )
-        rig_points = (
-            centre
-            + np.outer(gx.ravel() * rp.square_m, wall.horizontal_axis)
-            + np.outer(gy.ravel() * rp.square_m, [0.0, 1.0, 0.0])
-        )
-    return SimScene(Scene((plane,), sc.background), plane, rig_points)
+    return SimScene(Scene((plane,), sc.background), plane, rig_points(config))
 
 
 def build_sensor(
@@ -100,13 +108,13 @@ def build_sensor(
     """
     if config.fidelity == "model":
         return ModelSensor(world, config.noise.homography_px, config.noise.epipole_px, rng)
-    sim_scene = sim_scene or build_scene(config)
-    if config.vision.epipoles == "rig" and sim_scene.rig_points is None:
+    corners_3d = rig_points(config)
+    if config.vision.epipoles == "rig" and corners_3d is None:
         raise ConfigError("the rig epipole source needs a rig in the scene: add --rig")
     if config.fidelity == "points":
         rig = None
-        if sim_scene.rig_points is not None:
-            target_corners, _ = project(world.camera, Pose(0.0, 0.0, 0.0), sim_scene.rig_points)
+        if corners_3d is not None:
+            target_corners, _ = project(world.camera, Pose(0.0, 0.0, 0.0), corners_3d)
             noisy = target_corners + rng.normal(0.0, config.points.noise_px, target_corners.shape)
             rig = RigModel(noisy, world.camera, config.vision.rig)
         wall = world.wall
@@ -122,8 +130,9 @@ def build_sensor(
             config.vision.homography,
             config.faults,
             rng,
-            sim_scene.rig_points,
+            corners_3d,
         )
+    sim_scene = sim_scene or build_scene(config)
     renderer = Renderer(sim_scene.scene, world.camera, config.sensor.effects(), rng)
     if config.scene.target_image:
         target = read_image(Path(config.scene.target_image), grey=True)

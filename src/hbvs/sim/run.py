@@ -11,8 +11,10 @@ from typing import Any
 
 import numpy as np
 
+from hbvs.camera import Camera
 from hbvs.config import SimConfig, dump_config
 from hbvs.control.base import Command, Controller
+from hbvs.control.fov_homing import FovHomingController
 from hbvs.control.seed import SeedController
 from hbvs.errors import ConfigError
 from hbvs.geometry import Pose, wrap_angle
@@ -22,16 +24,43 @@ from hbvs.sim.build import build_camera, build_scene, build_sensor
 from hbvs.sim.world import SimDrive, World, visibility_problem
 
 
-def build_controller(config: SimConfig, alpha_x: float) -> Controller:
+def build_controller(config: SimConfig, camera: Camera) -> Controller:
     """The controller the config names."""
-    if config.controller.name == "seed":
-        return SeedController(config.controller.seed, alpha_x)
-    raise ConfigError(f"unknown controller {config.controller.name!r}; choose: seed")
+    name = config.controller.resolved
+    if name == "seed":
+        return SeedController(config.controller.seed, camera.alpha_x)
+    if name == "fov_homing":
+        return FovHomingController(config.controller.fov_homing, camera.hfov)
+    raise ConfigError(f"unknown controller {name!r}; choose: fov_homing (improved), seed")
 
 
 def pose_error(pose: Pose) -> tuple[float, float]:
     """Distance (m) and absolute heading error (deg) of a pose from the target ``(0, 0, 0)``."""
     return math.hypot(pose.x, pose.z), abs(math.degrees(float(wrap_angle(pose.phi))))
+
+
+class ViewWatch:
+    """Counts, from the true pose, the steps where the target's centre is out of view.
+
+    The target's centre is the wall point on the target camera's optical axis; it is in view
+    when it projects inside the current image, in front of the camera.
+    """
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        self.out_of_view = 0
+        self.held = 0
+
+    def __call__(self, k: int, t: float, command: Command) -> None:
+        """Look at one step."""
+        from hbvs.sim.sensors import inside, project
+
+        cam = self.world.camera
+        pix, front = project(cam, self.world.pose, self.world.wall.centre[None, :])
+        if not (front[0] and inside(cam, pix)[0]):
+            self.out_of_view += 1
+        if command.status.value == "hold":
+            self.held += 1
 
 
 def _video_hook(
@@ -72,7 +101,7 @@ def summarise(
         "reached_target": reached,
         "stop_reason": result.stop_reason,
         "message": result.message,
-        "controller": config.controller.name,
+        "controller": config.controller.resolved,
         "fidelity": config.fidelity,
         "case": case or None,
         "iterations": result.iterations,
@@ -124,7 +153,7 @@ def simulate(
         raise ConfigError(f"the start pose cannot see the wall ({problem}): choose another start")
     rng = np.random.default_rng(config.random_seed)
     sensor = build_sensor(config, world, rng)
-    controller = build_controller(config, camera.alpha_x)
+    controller = build_controller(config, camera)
     drive = SimDrive(world, config.robot.drive())
     log = None
     if out_dir is not None:
@@ -132,7 +161,10 @@ def simulate(
         out_dir.mkdir(parents=True, exist_ok=True)
         (out_dir / "config.toml").write_text(dump_config(config), encoding="utf-8")
         log = RunLog(out_dir / "log.csv", controller.telemetry_fields)
-    hooks: list[Callable[[int, float, Command], None]] = [on_step] if on_step else []
+    watch = ViewWatch(world)
+    hooks: list[Callable[[int, float, Command], None]] = [watch]
+    if on_step:
+        hooks.append(on_step)
     closers: list[Callable[[], None]] = []
     if progress:
         from tqdm import tqdm
@@ -158,6 +190,10 @@ def simulate(
             close()
     wall_s = time.perf_counter() - started
     summary = summarise(config, result, world.pose, getattr(controller, "case", 0), wall_s)
+    summary["target_in_view"] = watch.out_of_view == 0
+    summary["steps_out_of_view"] = watch.out_of_view
+    summary["steps_without_measurement"] = watch.held
+    summary["reversals"] = getattr(controller, "reversals", None)
     if out_dir is not None:
         if figures:
             from hbvs.report import make_figures

@@ -59,7 +59,7 @@ def fit_fundamental_8point(target: np.ndarray, current: np.ndarray) -> np.ndarra
             np.ones(n),
         ]
     )
-    Fn = np.linalg.svd(A)[2][-1].reshape(3, 3)
+    Fn = np.linalg.svd(A, full_matrices=False)[2][-1].reshape(3, 3)
     u, s, vt = np.linalg.svd(Fn)
     Fn = u @ np.diag([s[0], s[1], 0.0]) @ vt
     F = Tc.T @ Fn @ Tt

@@ -81,7 +81,8 @@ def fit_homography_dlt(src: np.ndarray, dst: np.ndarray, *, min_spread: float = 
     A = np.empty((2 * n, 9))
     A[0::2] = np.column_stack([-x, -y, -ones, zeros, zeros, zeros, u * x, u * y, u])
     A[1::2] = np.column_stack([zeros, zeros, zeros, -x, -y, -ones, v * x, v * y, v])
-    _, sv, vt = np.linalg.svd(A)
+    # thin SVD (no 2N x 2N U); 4 points give 8 rows, where the full V is needed
+    _, sv, vt = np.linalg.svd(A, full_matrices=len(A) < 9)
     sv = np.concatenate([sv, np.zeros(9 - len(sv))])  # 4 points give 8 rows: pad to 9
     if sv[-2] < 1e-10 * sv[0]:
         raise EstimationError("the correspondences do not determine a unique homography")

@@ -33,6 +33,8 @@ from hbvs.vision.rig import RigModel
 
 #: Scaled translation below which the homography gives no epipole (the centres nearly coincide).
 MIN_SCALED_TRANSLATION = 1e-4
+#: Scaled translation |p|/d below which a frame's candidate normals are noise.
+MIN_NORMAL_TRANSLATION = 0.05
 #: Candidate normals closer than this (radians of tilt) do not tell the true one apart.
 MIN_NORMAL_SEPARATION = math.radians(3.0)
 #: A frame whose candidates all lie this close (radians) to a remembered frame's adds nothing.
@@ -175,7 +177,10 @@ class Interpreter:
             Hn = normalise_homography(H, cam.principal_point)
             M = euclidean_homography(H, cam.K)
             if self.params.estimate_normal:
-                ratio = self.normals.update(normal_candidates(M))
+                # a frame tells the normals apart only with enough translation
+                rough = decompose_planar(M, self.normals.estimate)
+                moved = math.hypot(rough.x_over_d, rough.z_over_d) >= MIN_NORMAL_TRANSLATION
+                ratio = self.normals.update(normal_candidates(M) if moved else [])
             else:
                 ratio = self.normals.prior
             pose = decompose_planar(M, ratio)

@@ -1,0 +1,148 @@
+"""Sweeps: start sampling, variants, statistics, outputs, local and Dask execution."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from hbvs.cli import main
+from hbvs.config import resolve_config
+from hbvs.errors import ConfigError
+from hbvs.geometry import Pose
+from hbvs.sweep import (
+    Workspace,
+    central_half_in_view,
+    execute,
+    make_tasks,
+    parse_variants,
+    sample_starts,
+    summarise,
+    write_outputs,
+)
+
+from .support import one_line_error
+
+BASE = {"fidelity": "points", "loop": {"duration_s": 60}}
+
+
+def test_start_filter_and_sampling():
+    cfg = resolve_config(overrides=BASE)
+    assert central_half_in_view(cfg, Pose.from_degrees(0.12, -0.40, 20))
+    assert not central_half_in_view(cfg, Pose.from_degrees(-0.25, -0.8, 30))
+    starts = sample_starts(cfg, Workspace(), samples=25, seed=3)
+    assert len(starts) == 25 and all(central_half_in_view(cfg, p) for p in starts)
+    assert starts == sample_starts(cfg, Workspace(), samples=25, seed=3)
+    grid = sample_starts(cfg, Workspace(), grid=(3, 3, 3))
+    assert 0 < len(grid) <= 27
+    assert all(-0.25 <= p.x <= 0.25 and -0.8 <= p.z <= -0.2 for p in grid)
+
+
+def test_variants():
+    names = [v.name for v in parse_variants(["improved", "seed"], ["homography", "rig"])]
+    assert names == ["fov_homing", "seed:homography", "seed:rig"]
+    rig = parse_variants(["seed"], ["rig"])[0]
+    assert rig.overrides["scene"] == {"rig": True}
+    with pytest.raises(ConfigError, match="unknown controller"):
+        parse_variants(["pid"], ["homography"])
+
+
+def test_summary_statistics():
+    rows = [
+        {
+            "controller": "a",
+            "success": k < 3,
+            "final_position_m": 0.001 * (k + 1),
+            "final_heading_deg": 0.1,
+            "time_s": 10.0 + k,
+            "target_lost": k == 3,
+        }
+        for k in range(4)
+    ]
+    s = summarise(rows)["controllers"]["a"]
+    assert s["runs"] == 4 and s["success_rate"] == 0.75 and s["target_lost"] == 1
+    assert s["final_position_m"]["median"] == pytest.approx(0.0025)
+    assert s["time_s"]["median"] == pytest.approx(11.0)  # over the successful runs
+    assert s["time_s"]["p90"] == pytest.approx(11.8)
+
+
+@pytest.fixture(scope="module")
+def small_tasks():
+    cfg = resolve_config(overrides=BASE)
+    starts = sample_starts(cfg, Workspace(), samples=3, seed=1)
+    return make_tasks(BASE, parse_variants(["fov_homing", "seed"], ["homography"]), starts, 2)
+
+
+def test_local_sweep_writes_rows_summary_and_maps(tmp_path, small_tasks):
+    seen = []
+    rows = execute(small_tasks, workers=2, on_result=seen.append)
+    assert len(rows) == len(seen) == 12
+    summary = write_outputs(tmp_path, rows, {"runs": len(rows)})
+    fh = summary["controllers"]["fov_homing"]
+    assert fh["runs"] == 6 and fh["success_rate"] == 1.0
+    assert set(fh) == {
+        "runs",
+        "success_rate",
+        "final_position_m",
+        "final_heading_deg",
+        "time_s",
+        "target_lost",
+    }
+    assert (tmp_path / "runs.csv").read_text().count("\n") == 13
+    assert sorted(summary["maps"]) == ["map_fov_homing.png", "map_seed_homography.png"]
+    assert json.loads((tmp_path / "summary.json").read_text())["sweep"]["runs"] == 12
+
+
+def test_dask_cluster_gives_the_same_rows(small_tasks):
+    from dask.distributed import LocalCluster
+
+    tasks = small_tasks[:4]
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        remote = execute(tasks, scheduler=cluster.scheduler_address)
+    local = execute(tasks, workers=1)
+    strip = [{k: v for k, v in r.items() if k != "wall_time_s"} for r in remote]
+    assert strip == [{k: v for k, v in r.items() if k != "wall_time_s"} for r in local]
+
+
+def test_sweep_cli(tmp_path, capsys):
+    code = main(
+        [
+            "sweep",
+            "--samples",
+            "2",
+            "--controllers",
+            "improved",
+            "--duration",
+            "60",
+            "--workers",
+            "1",
+            "--out",
+            str(tmp_path),
+            "--json",
+        ]
+    )
+    assert code == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["controllers"]["fov_homing"]["runs"] == 2
+    assert math.isfinite(s["controllers"]["fov_homing"]["final_position_m"]["median"])
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["--grid", "3,3"], "NX,NZ,NPHI"),
+        (["--controllers", "pid", "--samples", "2"], "unknown controller"),
+        ([], "--samples N"),
+        (["--samples", "2", "--scheduler", "tcp://127.0.0.1:1"], "cannot reach the Dask scheduler"),
+    ],
+)
+def test_sweep_cli_errors(tmp_path, capsys, args, match):
+    try:
+        code = main(["sweep", "--out", str(tmp_path / "o"), *args])
+    except SystemExit as exc:
+        code = exc.code
+    assert code != 0
+    assert match in one_line_error(capsys)
