@@ -30,6 +30,7 @@ for x, z, phi in STARTS:
     for source in sources:
         for rate in RATES:
             over = {
+                "controller": {"name": "seed"},
                 "fidelity": args.fidelity,
                 "start": {"x_m": x, "z_m": z, "phi_deg": phi},
                 "loop": {"rate_hz": rate, "delay_samples": 1, "duration_s": 90},

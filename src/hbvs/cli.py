@@ -174,7 +174,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     config = resolve_config(args.config, _simulate_overrides(args))
     out = _prepare_out_dir(args.out, "simulate", args.overwrite)
     show = args.progress or (sys.stderr.isatty() and not args.json)
-    summary = simulate(config, out, figures=not args.no_figures, video=args.video, progress=show)
+    summary = simulate(
+        config,
+        out,
+        figures=not args.no_figures,
+        video=args.video,
+        progress=show,
+        record=args.record,
+    )
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -421,6 +428,166 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _robot_model(args: argparse.Namespace) -> Any:
+    from hbvs.robot.diffdrive import DiffDrive
+
+    return DiffDrive.epuck2() if getattr(args, "epuck2", False) else DiffDrive.epuck1()
+
+
+def cmd_drive(args: argparse.Namespace) -> int:
+    """``hbvs drive``: move the robot for a while, then stop it (a link check)."""
+    import time
+
+    from hbvs.session import parse_robot
+
+    robot = _robot_model(args)
+    drive, link = parse_robot(args.robot, args.protocol, args.baud, robot)
+    try:
+        v, w = drive.limit(args.v, args.w)
+        if (v, w) != (args.v, args.w):
+            print(f"limited to v {v:+.4f} m/s, w {w:+.4f} rad/s (wheel limit)")
+        drive.apply(v, w, args.seconds)
+        left, right = robot.to_steps(v, w)
+        print(
+            f"driving: v {v:+.4f} m/s, w {w:+.4f} rad/s = wheels {left:+.0f}, {right:+.0f} steps/s"
+        )
+        if link is not None:
+            print(f"the robot reports wheel speeds {link.get_speed()}")
+        time.sleep(args.seconds)
+    finally:
+        drive.stop()
+        if link is not None:
+            link.close()
+    print("stopped")
+    return 0
+
+
+def _camera_source(spec: str, link: Any = None, fresh: bool = True) -> Any:
+    from hbvs.sources import FolderSource, LatestFrame, open_camera
+
+    src = open_camera(spec, link)
+    return src if isinstance(src, FolderSource) or not fresh else LatestFrame(src)
+
+
+def cmd_capture_target(args: argparse.Namespace) -> int:
+    """``hbvs capture-target``: grab a frame, check it has texture enough, save it."""
+    import cv2
+
+    from hbvs.vision.features import FeatureParams, detect
+
+    source = _camera_source(args.camera, fresh=False)
+    try:
+        for _ in range(args.skip):  # let auto exposure settle
+            source.read()
+        _, image = source.read()
+    finally:
+        source.close()
+    n = len(detect(image, FeatureParams()))
+    if n < args.min_features:
+        raise InputError(
+            f"refusing this target: {n} SIFT features, need {args.min_features}; point the camera "
+            "at a textured, well-lit view (a newspaper on the wall works) and try again"
+        )
+    if not cv2.imwrite(str(args.out), image):
+        raise InputError(f"cannot write {args.out}")
+    print(f"target saved: {args.out} ({image.shape[1]}x{image.shape[0]}, {n} features)")
+    return 0
+
+
+def _run_config(args: argparse.Namespace) -> Any:
+    from hbvs.config import resolve_config
+
+    over: dict[str, Any] = {}
+    if args.controller:
+        over["controller"] = {"name": args.controller}
+    if args.rate:
+        over["loop"] = {"rate_hz": args.rate}
+    if args.duration:
+        over.setdefault("loop", {})["duration_s"] = args.duration
+    return resolve_config(args.config, over)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """``hbvs run``: home a real robot."""
+    from hbvs.camera import load_camera
+    from hbvs.imageio import read_image
+    from hbvs.session import CameraSensor, parse_robot, run_session, status_line
+    from hbvs.sources import FrameRecorder
+    from hbvs.vision.estimator import Estimator
+
+    config = _run_config(args)
+    camera = load_camera(args.calibration)
+    target = read_image(args.target)
+    estimator = Estimator(target, camera, config.vision)  # checks the target before moving
+    out = _prepare_out_dir(args.out, "run", args.overwrite)
+    robot = _robot_model(args)
+    drive, link = parse_robot(args.robot, args.protocol, args.baud, robot)
+    source = None
+    recorder = FrameRecorder(args.record) if args.record else None
+    try:
+        source = _camera_source(args.camera, link)
+        sensor = CameraSensor(source, estimator, recorder)
+        from hbvs.session import make_controller
+
+        controller = make_controller(config, camera)
+        hook = status_line() if not args.json else None
+        summary = run_session(config, sensor, controller, drive, out, realtime=True, on_step=hook)
+    finally:
+        drive.stop()
+        if source is not None:
+            source.close()
+        if recorder is not None:
+            recorder.close()
+        if link is not None:
+            link.close()
+    if not args.json:
+        print(file=sys.stderr)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(
+            f"ended {summary['stop_reason']} after {summary['run_time_s']:.1f} s: "
+            f"{summary['message']}"
+        )
+        print(f"run folder: {out}")
+    return 0 if summary["converged"] else EXIT_NOT_REACHED
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    """``hbvs replay``: estimates and commands for recorded frames, offline."""
+    from hbvs.camera import load_camera
+    from hbvs.imageio import read_image
+    from hbvs.robot.epuck import DryRunDrive
+    from hbvs.session import CameraSensor, make_controller, run_session
+    from hbvs.sources import FolderSource
+    from hbvs.vision.estimator import Estimator
+
+    config = _run_config(args)
+    camera = load_camera(args.calibration)
+    estimator = Estimator(read_image(args.target), camera, config.vision)
+    source = FolderSource(args.frames, config.loop.rate_hz)
+    out = _prepare_out_dir(args.out, "replay", args.overwrite)
+    sensor = CameraSensor(source, estimator)
+    summary = run_session(
+        config,
+        sensor,
+        make_controller(config, camera),
+        DryRunDrive(config.robot.drive()),
+        out,
+        realtime=False,
+    )
+    summary["frames"] = sensor.frames
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", "utf-8")
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(
+            f"{sensor.frames} frames replayed, ended {summary['stop_reason']}; "
+            f"log: {out / 'log.csv'}"
+        )
+    return 0
+
+
 def cmd_config(args: argparse.Namespace) -> int:
     """``hbvs config``: print the default (or a file's resolved) configuration as TOML."""
     from hbvs.config import dump_config, resolve_config
@@ -459,6 +626,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument("--rig", action="store_true", help="put the checkerboard rig on the wall")
     sim.add_argument("--video", type=Path, metavar="OUT.mp4", help="write a video of the run")
+    sim.add_argument(
+        "--record", type=Path, metavar="DIR", help="save frames, target and calibration (replay)"
+    )
     sim.add_argument(
         "--progress", action="store_true", help="show a progress bar (default: on a terminal)"
     )
@@ -581,6 +751,49 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--overwrite", action="store_true")
     sw.add_argument("--json", action="store_true", help="print summary.json")
     sw.set_defaults(func=cmd_sweep)
+
+    def robot_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--robot", required=True, help="epuck:PORT, dry-run or ros2:TOPIC")
+        p.add_argument("--protocol", choices=["ascii", "binary"], default="ascii")
+        p.add_argument("--baud", type=_positive(int), default=115200)
+        p.add_argument("--epuck2", action="store_true", help="e-puck2 limits (1100 steps/s)")
+
+    dr = sub.add_parser("drive", help="drive the robot for a few seconds, then stop (link check)")
+    robot_options(dr)
+    dr.add_argument("--v", type=float, default=0.0, help="linear speed, m/s")
+    dr.add_argument("--w", type=float, default=0.0, help="turn rate, rad/s (left positive)")
+    dr.add_argument("--seconds", type=_positive(float), default=1.0)
+    dr.set_defaults(func=cmd_drive)
+
+    ct = sub.add_parser("capture-target", help="grab a target image from the camera")
+    ct.add_argument("--camera", required=True, help="device index, file, URL, pipeline or folder")
+    ct.add_argument("--out", type=Path, required=True)
+    ct.add_argument("--min-features", type=_positive(int), default=200)
+    ct.add_argument("--skip", type=_non_negative(int), default=5, help="frames to let settle")
+    ct.set_defaults(func=cmd_capture_target)
+
+    def run_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--target", type=Path, required=True, help="the target image")
+        p.add_argument("--calibration", type=Path, required=True, help="camera calibration")
+        p.add_argument("--controller", choices=["fov_homing", "improved", "seed"])
+        p.add_argument("--config", type=Path, help="TOML file (controller, vision, loop)")
+        p.add_argument("--rate", type=_positive(float), metavar="HZ")
+        p.add_argument("--duration", type=_positive(float), metavar="SECONDS")
+        p.add_argument("--out", type=Path)
+        p.add_argument("--overwrite", action="store_true")
+        p.add_argument("--json", action="store_true")
+
+    rn = sub.add_parser("run", help="home a real robot to the target image")
+    rn.add_argument("--camera", required=True, help="device index, file, URL, pipeline or epuck")
+    robot_options(rn)
+    run_options(rn)
+    rn.add_argument("--record", type=Path, metavar="DIR", help="save the frames for replay")
+    rn.set_defaults(func=cmd_run)
+
+    rp = sub.add_parser("replay", help="estimates and commands for recorded frames, offline")
+    rp.add_argument("frames", type=Path, help="folder of frames (timestamps.csv optional)")
+    run_options(rp)
+    rp.set_defaults(func=cmd_replay)
 
     config = sub.add_parser(
         "config", help="print the configuration (defaults, or a file's, resolved) as TOML"

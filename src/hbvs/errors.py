@@ -31,3 +31,7 @@ class EstimationError(HbvsError):
 
 class RobotError(HbvsError):
     """The robot link failed: port missing, vanished, or the robot answered unexpectedly."""
+
+
+class SourceEnded(InputError):
+    """An image source has no more frames (the end of a recording): not a fault."""

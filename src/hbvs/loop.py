@@ -7,12 +7,15 @@ arrives) and is held for one period.
 
 from __future__ import annotations
 
+import threading
+import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
 from hbvs.control.base import Command, Controller, Status
+from hbvs.errors import InputError, RobotError, SourceEnded
 from hbvs.geometry import Pose
 from hbvs.measurement import Measurement
 from hbvs.runlog import RunLog
@@ -60,12 +63,52 @@ class LoopTiming:
         The run ends at this time if nothing else ended it.
     lost_timeout_s : float
         The run ends with ``target lost`` after this long without a valid measurement.
+    realtime : bool
+        Pace the loop by the wall clock (a real robot): ``t`` is the time since the start and
+        each step waits for its slot; otherwise time is simulated (``t = k period_s``).
+    watchdog_s : float
+        In real time, the robot is stopped when no step completes for this long (a camera that
+        hangs, a stalled estimator).
     """
 
     period_s: float = 0.1
     delay_samples: int = 1
     duration_s: float = 60.0
     lost_timeout_s: float = 2.0
+    realtime: bool = False
+    watchdog_s: float = 1.0
+
+
+class Watchdog:
+    """Calls ``on_expire`` (once) when :meth:`kick` has not been called for ``timeout`` s."""
+
+    def __init__(self, timeout: float, on_expire: Callable[[], None]) -> None:
+        self.timeout = timeout
+        self.on_expire = on_expire
+        self.fired = False
+        self._last = time.monotonic()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="watchdog", daemon=True)
+        self._thread.start()
+
+    def kick(self) -> None:
+        """A fresh step happened."""
+        self._last = time.monotonic()
+        self.fired = False
+
+    def _run(self) -> None:
+        while not self._stop.wait(self.timeout / 4):
+            if not self.fired and time.monotonic() - self._last > self.timeout:
+                self.fired = True
+                try:
+                    self.on_expire()
+                except Exception:
+                    pass
+
+    def close(self) -> None:
+        """Stop watching."""
+        self._stop.set()
+        self._thread.join(timeout=1.0)
 
 
 @dataclass(frozen=True)
@@ -80,7 +123,7 @@ class RunResult:
         Time of the last step, seconds.
     stop_reason : str
         One of ``converged``, ``at target``, ``failed``, ``target lost``, ``time limit``,
-        ``interrupted``.
+        ``interrupted``, ``camera lost``, ``robot lost``, ``end of frames``.
     message : str
         Detail for the user.
     last_command : Command or None
@@ -115,9 +158,11 @@ def run_loop(
     lost_since: float | None = None
     command: Command | None = None
     k, t = 0, 0.0
+    t0 = time.monotonic()
+    dog = Watchdog(timing.watchdog_s, drive.stop) if timing.realtime else None
     try:
         while True:
-            t = k * dt
+            t = time.monotonic() - t0 if timing.realtime else k * dt
             if t > timing.duration_s + 1e-9:
                 return RunResult(
                     k,
@@ -126,7 +171,12 @@ def run_loop(
                     f"no convergence within {timing.duration_s:g} s",
                     command,
                 )
-            m = sensor.measure(t)
+            try:
+                m = sensor.measure(t)
+            except SourceEnded as exc:
+                return RunResult(k, t, "end of frames", str(exc), command)
+            except InputError as exc:
+                return RunResult(k, t, "camera lost", f"camera lost: {exc}", command)
             command = controller.update(m)
             moving = command.status is Status.RUNNING
             commanded = drive.limit(command.v, command.w) if moving else (0.0, 0.0)
@@ -152,9 +202,17 @@ def run_loop(
                     f"no valid measurement for {t - lost_since:.3g} s: {m.reason}",
                     command,
                 )
-            drive.apply(*applied, dt)
+            try:
+                drive.apply(*applied, dt)
+            except RobotError as exc:
+                return RunResult(k + 1, t, "robot lost", str(exc), command)
+            if dog is not None:
+                dog.kick()
+                time.sleep(max(0.0, t0 + (k + 1) * dt - time.monotonic()))
             k += 1
     except KeyboardInterrupt:
         return RunResult(k, t, "interrupted", "interrupted by the user (Ctrl-C)", command)
     finally:
+        if dog is not None:
+            dog.close()
         drive.stop()

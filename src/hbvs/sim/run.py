@@ -11,27 +11,15 @@ from typing import Any
 
 import numpy as np
 
-from hbvs.camera import Camera
 from hbvs.config import SimConfig, dump_config
-from hbvs.control.base import Command, Controller
-from hbvs.control.fov_homing import FovHomingController
-from hbvs.control.seed import SeedController
+from hbvs.control.base import Command
 from hbvs.errors import ConfigError
 from hbvs.geometry import Pose, wrap_angle
 from hbvs.loop import RunResult, run_loop
 from hbvs.runlog import RunLog
+from hbvs.session import make_controller
 from hbvs.sim.build import build_camera, build_scene, build_sensor
 from hbvs.sim.world import SimDrive, World, visibility_problem
-
-
-def build_controller(config: SimConfig, camera: Camera) -> Controller:
-    """The controller the config names."""
-    name = config.controller.resolved
-    if name == "seed":
-        return SeedController(config.controller.seed, camera.alpha_x)
-    if name == "fov_homing":
-        return FovHomingController(config.controller.fov_homing, camera.hfov)
-    raise ConfigError(f"unknown controller {name!r}; choose: fov_homing (improved), seed")
 
 
 def pose_error(pose: Pose) -> tuple[float, float]:
@@ -61,6 +49,30 @@ class ViewWatch:
             self.out_of_view += 1
         if command.status.value == "hold":
             self.held += 1
+
+
+def _record_hook(
+    sensor: object, camera: object, folder: Path, closers: list
+) -> Callable[[int, float, Command], None]:
+    """A step hook that saves each camera frame (image fidelity) for ``hbvs replay``."""
+    import cv2
+
+    from hbvs.camera import save_camera
+    from hbvs.sim.sensors import ImageSensor
+    from hbvs.sources import FrameRecorder
+
+    if not isinstance(sensor, ImageSensor):
+        raise ConfigError("recording frames needs the image fidelity")
+    frames = FrameRecorder(folder / "frames")
+    closers.append(frames.close)
+    cv2.imwrite(str(folder / "target.png"), sensor.estimator.target_image)
+    save_camera(camera, folder / "camera.yaml")
+
+    def hook(k: int, t: float, command: Command) -> None:
+        if sensor.last_image is not None and sensor.last_estimate is not None:
+            frames.write(t, sensor.last_image)
+
+    return hook
 
 
 def _video_hook(
@@ -129,13 +141,15 @@ def simulate(
     on_step: Callable[[int, float, Command], None] | None = None,
     video: Path | None = None,
     progress: bool = False,
+    record: Path | None = None,
 ) -> dict[str, Any]:
     """Run one simulation; with ``out_dir``, write its run folder.
 
     The run folder holds ``config.toml`` (the resolved configuration), ``log.csv`` (one row a
     step, written as the run goes), ``summary.json`` and, with ``figures``, the plots. With
     ``video`` an MP4 of the camera view beside the path is written; ``progress`` shows a bar on
-    stderr.
+    stderr; ``record`` (image fidelity) saves every camera frame, the target image and the
+    camera's calibration to a folder that ``hbvs replay`` reads.
 
     Returns
     -------
@@ -153,7 +167,7 @@ def simulate(
         raise ConfigError(f"the start pose cannot see the wall ({problem}): choose another start")
     rng = np.random.default_rng(config.random_seed)
     sensor = build_sensor(config, world, rng)
-    controller = build_controller(config, camera)
+    controller = make_controller(config, camera)
     drive = SimDrive(world, config.robot.drive())
     log = None
     if out_dir is not None:
@@ -175,6 +189,8 @@ def simulate(
         closers.append(bar.close)
     if video is not None:
         hooks.append(_video_hook(config, world, sensor, Path(video), closers))
+    if record is not None:
+        hooks.append(_record_hook(sensor, camera, Path(record), closers))
 
     def step(k: int, t: float, command: Command) -> None:
         for hook in hooks:
