@@ -1,11 +1,11 @@
 """Per-frame time of the vision front end against a plain OpenCV baseline in the same run.
 
-Front end: ``hbvs.vision.estimator.Estimator.estimate`` with its defaults (SIFT, ratio test,
-mutual check, MAGSAC++ and our DLT refit, one rectify-and-track pass, homography epipoles).
-Baseline: SIFT on the current frame, brute-force k-NN matching with the ratio test against the
-target's descriptors (computed once, as the front end does), ``cv2.findHomography`` with RANSAC.
-Frames: rendered views along a path from the report's start towards the target. Each frame is
-timed for both in turn (interleaved), the medians and their ratio are reported.
+Front end: ``Estimator.estimate`` with its defaults (SIFT, ratio test, one-to-one check,
+MAGSAC++ and our DLT refit, one rectify-and-track pass, homography epipoles). Baseline:
+``hbvs.bench.opencv_baseline`` (SIFT, brute-force matching, ``cv2.findHomography``). Frames:
+rendered views along a path from the report's start; both are timed on each frame in turn, and
+the medians and their ratio are reported. OpenCV keeps its default threads here (``hbvs bench``
+measures on one core).
 
 Run: ``python benchmarks/bench_frontend.py [--frames 24] [--json]``
 """
@@ -17,51 +17,16 @@ import json
 import statistics
 import time
 
-import cv2
-import numpy as np
-
+from hbvs.bench import frames, opencv_baseline
 from hbvs.camera import Camera
-from hbvs.geometry import Pose
-from hbvs.sim.render import Renderer, SensorEffects
-from hbvs.sim.scene import Scene, newspaper_texture, wall_plane
-from hbvs.sim.world import Wall
 from hbvs.vision.estimator import Estimator, EstimatorParams
-
-
-def frames(camera: Camera, n: int) -> tuple[np.ndarray, list[np.ndarray]]:
-    wall = Wall(0.5)
-    scene = Scene((wall_plane(wall, newspaper_texture(1800, 1200, seed=0)),))
-    r = Renderer(scene, camera, SensorEffects(noise_std=2.0), np.random.default_rng(0))
-    path = [
-        Pose.from_degrees(0.12 * (1 - s), -0.40 * (1 - s), 20 * (1 - s))
-        for s in np.linspace(0, 0.9, n)
-    ]
-    return r.render(Pose(0, 0, 0)), [r.render(p) for p in path]
-
-
-def baseline(target: np.ndarray):
-    sift = cv2.SIFT_create(nfeatures=2000)
-    _, tdesc = sift.detectAndCompute(target, None)
-    tkp, _ = sift.detectAndCompute(target, None)
-    tpts = np.float32([k.pt for k in tkp])
-    bf = cv2.BFMatcher(cv2.NORM_L2)
-
-    def run(img: np.ndarray) -> np.ndarray | None:
-        kp, desc = sift.detectAndCompute(img, None)
-        good = [m for m, n in bf.knnMatch(tdesc, desc, k=2) if m.distance < 0.8 * n.distance]
-        src = tpts[[m.queryIdx for m in good]]
-        dst = np.float32([kp[m.trainIdx].pt for m in good])
-        H, _ = cv2.findHomography(src, dst, cv2.RANSAC, 3.0)
-        return H
-
-    return run
 
 
 def bench(width: int, height: int, n: int) -> dict:
     camera = Camera.from_fov(width, height, 60.0)
     target, views = frames(camera, n)
     est = Estimator(target, camera, EstimatorParams())
-    base = baseline(target)
+    base = opencv_baseline(target)
     ours, theirs = [], []
     for img in views:
         t0 = time.perf_counter()

@@ -23,3 +23,13 @@ def one_line_error(capsys) -> str:
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
     return lines[0]
+
+
+def log_without_timings(path) -> list[list[str]]:
+    """A run log's rows without the ``ms_*`` timing columns (which vary run to run)."""
+    import csv
+
+    with open(path, newline="", encoding="utf-8") as f:
+        rows = list(csv.reader(f))
+    keep = [i for i, name in enumerate(rows[0]) if not name.startswith("ms_")]
+    return [[row[i] for i in keep] for row in rows]

@@ -19,6 +19,7 @@ from hbvs.sweep import (
     parse_variants,
     sample_starts,
     summarise,
+    table,
     write_outputs,
 )
 
@@ -60,7 +61,12 @@ def test_summary_statistics():
         }
         for k in range(4)
     ]
-    s = summarise(rows)["controllers"]["a"]
+    rows += [{**rows[3], "controller": "never"}]
+    summary = summarise(rows)
+    s = summary["controllers"]["a"]
+    assert summary["controllers"]["never"]["time_s"] == {"median": None, "p90": None}
+    text = table(summary)
+    assert "never" in text and "75.0%" in text
     assert s["runs"] == 4 and s["success_rate"] == 0.75 and s["target_lost"] == 1
     assert s["final_position_m"]["median"] == pytest.approx(0.0025)
     assert s["time_s"]["median"] == pytest.approx(11.0)  # over the successful runs

@@ -21,7 +21,7 @@ from hbvs.config import SimConfig, resolve_config
 from hbvs.control.base import Command
 from hbvs.measurement import Measurement
 from hbvs.session import make_controller
-from hbvs.vision.estimator import Estimator
+from hbvs.vision.tracking import make_estimator
 
 
 class HomingController:
@@ -56,7 +56,7 @@ class HomingController:
         target = (
             target_image if isinstance(target_image, np.ndarray) else read_image(Path(target_image))
         )
-        self.estimator = Estimator(target, self.camera, self.config.vision)
+        self.estimator = make_estimator(target, self.camera, self.config.vision)
         self.controller = make_controller(self.config, self.camera)
         self.measurement: Measurement | None = None
 

@@ -513,12 +513,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     from hbvs.imageio import read_image
     from hbvs.session import CameraSensor, parse_robot, run_session, status_line
     from hbvs.sources import FrameRecorder
-    from hbvs.vision.estimator import Estimator
+    from hbvs.vision.tracking import make_estimator
 
     config = _run_config(args)
     camera = load_camera(args.calibration)
     target = read_image(args.target)
-    estimator = Estimator(target, camera, config.vision)  # checks the target before moving
+    estimator = make_estimator(target, camera, config.vision)  # checks the target first
     out = _prepare_out_dir(args.out, "run", args.overwrite)
     robot = _robot_model(args)
     drive, link = parse_robot(args.robot, args.protocol, args.baud, robot)
@@ -560,11 +560,11 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from hbvs.robot.epuck import DryRunDrive
     from hbvs.session import CameraSensor, make_controller, run_session
     from hbvs.sources import FolderSource
-    from hbvs.vision.estimator import Estimator
+    from hbvs.vision.tracking import make_estimator
 
     config = _run_config(args)
     camera = load_camera(args.calibration)
-    estimator = Estimator(read_image(args.target), camera, config.vision)
+    estimator = make_estimator(read_image(args.target), camera, config.vision)
     source = FolderSource(args.frames, config.loop.rate_hz)
     out = _prepare_out_dir(args.out, "replay", args.overwrite)
     sensor = CameraSensor(source, estimator)
@@ -585,6 +585,15 @@ def cmd_replay(args: argparse.Namespace) -> int:
             f"{sensor.frames} frames replayed, ended {summary['stop_reason']}; "
             f"log: {out / 'log.csv'}"
         )
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """``hbvs bench``."""
+    from hbvs.bench import format_bench, run_bench
+
+    res = run_bench(args.frames, args.threads)
+    print(json.dumps(res, indent=2) if args.json else format_bench(res))
     return 0
 
 
@@ -794,6 +803,18 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("frames", type=Path, help="folder of frames (timestamps.csv optional)")
     run_options(rp)
     rp.set_defaults(func=cmd_replay)
+
+    bn = sub.add_parser(
+        "bench",
+        help="per-frame latency of the front ends and simulation speed on one core",
+        description="Latency (median, p90) at 320x240 and 640x480 for SIFT every frame, ORB, "
+        "tracking and a plain OpenCV baseline timed in the same run; simulated steps per second "
+        "in model, points and image fidelity.",
+    )
+    bn.add_argument("--frames", type=_positive(int), default=30, help="frames per resolution")
+    bn.add_argument("--threads", type=_positive(int), default=1, help="OpenCV threads")
+    bn.add_argument("--json", action="store_true")
+    bn.set_defaults(func=cmd_bench)
 
     config = sub.add_parser(
         "config", help="print the configuration (defaults, or a file's, resolved) as TOML"

@@ -171,13 +171,16 @@ def run_loop(
                     f"no convergence within {timing.duration_s:g} s",
                     command,
                 )
+            t_sense = time.perf_counter()
             try:
                 m = sensor.measure(t)
             except SourceEnded as exc:
                 return RunResult(k, t, "end of frames", str(exc), command)
             except InputError as exc:
                 return RunResult(k, t, "camera lost", f"camera lost: {exc}", command)
+            t_control = time.perf_counter()
             command = controller.update(m)
+            t_done = time.perf_counter()
             moving = command.status is Status.RUNNING
             commanded = drive.limit(command.v, command.w) if moving else (0.0, 0.0)
             pending.append(commanded)
@@ -186,7 +189,8 @@ def run_loop(
                 pending = deque([(0.0, 0.0)] * timing.delay_samples)
                 applied = (0.0, 0.0)
             if log is not None:
-                log.record(k, t, drive.truth(), m, command, commanded, applied)
+                spent = {"sense": t_control - t_sense, "control": t_done - t_control}
+                log.record(k, t, drive.truth(), m, command, commanded, applied, spent)
             if on_step is not None:
                 on_step(k, t, command)
             if command.status.terminal:

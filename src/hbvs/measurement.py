@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -41,6 +42,9 @@ class Measurement:
         Feature matches and robust-fit inliers (``-1`` where not applicable, e.g. model mode).
     rms_px : float
         RMS transfer error of the inliers, pixels (``nan`` where not applicable).
+    timings : Mapping[str, float]
+        Seconds spent per stage of the front end (``capture``, ``features``, ``matching``,
+        ``tracking``, ``fit``, ``epipoles``), where measured.
     """
 
     t: float
@@ -55,6 +59,7 @@ class Measurement:
     matches: int = -1
     inliers: int = -1
     rms_px: float = NAN
+    timings: Mapping[str, float] = field(default_factory=dict)
 
     @classmethod
     def invalid(cls, t: float, reason: str) -> Measurement:
@@ -75,6 +80,10 @@ class Measurement:
     def has_epipoles(self) -> bool:
         """Whether both epipoles are finite numbers."""
         return math.isfinite(self.e_cx) and math.isfinite(self.e_tx)
+
+    def with_timings(self, **timings: float) -> Measurement:
+        """This measurement with more stage timings (seconds)."""
+        return replace(self, timings={**self.timings, **timings})
 
     def with_homography_of(self, other: Measurement) -> Measurement:
         """This measurement with the homography (and what derives from it) of ``other``."""

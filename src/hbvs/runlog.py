@@ -12,6 +12,8 @@ from hbvs.control.base import Command
 from hbvs.geometry import Pose
 from hbvs.measurement import Measurement
 
+#: Timed stages of a step: the loop's own (sense, control) and the front end's.
+STAGES = ("sense", "capture", "features", "matching", "tracking", "fit", "epipoles", "control")
 #: Columns every log has, in order; controller telemetry columns follow them.
 CORE_FIELDS: tuple[str, ...] = (
     "step",
@@ -38,6 +40,7 @@ CORE_FIELDS: tuple[str, ...] = (
     "w",
     "status",
     "message",
+    *(f"ms_{stage}" for stage in STAGES),
 )
 
 
@@ -78,8 +81,9 @@ class RunLog:
         command: Command,
         commanded: tuple[float, float],
         applied: tuple[float, float],
+        timings: dict[str, float] | None = None,
     ) -> None:
-        """Write the row of one step and flush it."""
+        """Write the row of one step and flush it (``timings`` in seconds, by stage)."""
         row: dict[str, object] = {"step": step, "t_s": t, "valid": m.valid}
         if truth is not None:
             row.update(x_m=truth.x, z_m=truth.z, phi_deg=math.degrees(truth.phi))
@@ -95,6 +99,9 @@ class RunLog:
         row.update(v_cmd=commanded[0], w_cmd=commanded[1], v=applied[0], w=applied[1])
         row.update(status=command.status.value, message=command.message or m.reason)
         row.update(command.telemetry)
+        for stage, seconds in {**m.timings, **(timings or {})}.items():
+            if stage in STAGES:
+                row[f"ms_{stage}"] = 1000.0 * seconds
         self._writer.writerow([_fmt(row.get(name, "")) for name in self.fields])
         self._file.flush()
         self.rows += 1

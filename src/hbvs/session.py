@@ -66,13 +66,15 @@ class CameraSensor:
 
     def measure(self, t: float) -> Measurement:
         """Read a frame and estimate; source errors propagate to the loop."""
+        t0 = time.perf_counter()
         _, image = self.source.read()
+        waited = time.perf_counter() - t0
         self.frames += 1
         self.last_image = image
         if self.recorder is not None:
             self.recorder.write(t, image)
         self.last_estimate = self.estimator.estimate(image, t)
-        return self.last_estimate.measurement
+        return self.last_estimate.measurement.with_timings(capture=waited)
 
 
 def status_line(stream: Any = sys.stderr) -> Callable[[int, float, Command], None]:

@@ -297,15 +297,15 @@ def table(summary: dict[str, Any]) -> str:
     )
     lines = [head, "-" * len(head)]
 
-    def f(v: float | None, scale: float = 1.0, fmt: str = "{:9.2f}") -> str:
-        return fmt.format(v * scale) if v is not None else fmt.replace(".2f", "s").format("-")
+    def f(v: float | None, scale: float = 1.0, width: int = 9, digits: int = 2) -> str:
+        return f"{v * scale:{width}.{digits}f}" if v is not None else f"{'-':>{width}}"
 
     for name, c in summary["controllers"].items():
         lines.append(
             f"{name:22s} {c['runs']:5d} {c['success_rate']:8.1%} "
             f"{f(c['final_position_m']['median'], 1000)} {f(c['final_position_m']['p90'], 1000)} "
             f"{f(c['final_heading_deg']['median'])} {f(c['final_heading_deg']['p90'])} "
-            f"{f(c['time_s']['median'], 1, '{:7.1f}')} {f(c['time_s']['p90'], 1, '{:7.1f}')} "
+            f"{f(c['time_s']['median'], 1, 7, 1)} {f(c['time_s']['p90'], 1, 7, 1)} "
             f"{c['target_lost']:5d}"
         )
     lines.append("(positions in mm, headings in deg, times in s over the successful runs)")

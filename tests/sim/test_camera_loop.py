@@ -12,6 +12,8 @@ from hbvs.config import resolve_config
 from hbvs.runlog import read_log
 from hbvs.sim.run import simulate
 
+from ..support import log_without_timings
+
 
 def _run(out=None, **overrides):
     return simulate(resolve_config(overrides=overrides), out, figures=False)
@@ -70,9 +72,10 @@ def test_same_seed_same_run_bit_for_bit(tmp_path):
     _run(tmp_path / "a", **short)
     _run(tmp_path / "b", **short)
     _run(tmp_path / "c", **{**short, "random_seed": 5})
-    a = (tmp_path / "a" / "log.csv").read_bytes()
-    assert a == (tmp_path / "b" / "log.csv").read_bytes()
-    assert a != (tmp_path / "c" / "log.csv").read_bytes()
+    # bit for bit, but for the stage timings (wall-clock durations)
+    a = log_without_timings(tmp_path / "a" / "log.csv")
+    assert a == log_without_timings(tmp_path / "b" / "log.csv")
+    assert a != log_without_timings(tmp_path / "c" / "log.csv")
 
 
 def test_losing_the_target_ends_safely_with_the_robot_still(tmp_path):
@@ -119,3 +122,14 @@ def test_video_of_a_run(tmp_path):
     )
     frames, _ = imageio_ffmpeg.count_frames_and_secs(str(video))
     assert frames == 21
+
+
+def test_tracking_at_30_hz_homes_as_sift_at_10_hz(image_run, tmp_path):
+    s10, _ = image_run
+    s30 = _run(tmp_path, vision={"frontend": "tracking"}, loop={"rate_hz": 30})
+    assert s30["stop_reason"] == "converged" and s30["target_in_view"]
+    assert s30["final_error"]["position_m"] <= 0.01 and s30["final_error"]["heading_deg"] <= 0.5
+    assert s30["final_error"]["position_m"] <= s10["final_error"]["position_m"] + 0.002
+    assert s30["sim_time_s"] <= s10["sim_time_s"] + 3.0
+    log = read_log(tmp_path / "log.csv")
+    assert any(v for v in log["ms_tracking"])  # the log holds the stage timings

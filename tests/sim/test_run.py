@@ -12,6 +12,8 @@ from hbvs.errors import ConfigError
 from hbvs.runlog import read_log
 from hbvs.sim.run import simulate
 
+from ..support import log_without_timings
+
 
 def _run(tmp_path=None, **overrides):
     """A model-fidelity run of the seed controller (the report's law)."""
@@ -89,9 +91,9 @@ def test_same_seed_same_run_and_other_seed_other_run(tmp_path):
     a = _run(tmp_path / "a", noise=noise, random_seed=7)
     b = _run(tmp_path / "b", noise=noise, random_seed=7)
     c = _run(tmp_path / "c", noise=noise, random_seed=8)
-    log_a = (tmp_path / "a" / "log.csv").read_text()
-    assert log_a == (tmp_path / "b" / "log.csv").read_text()
-    assert log_a != (tmp_path / "c" / "log.csv").read_text()
+    log_a = log_without_timings(tmp_path / "a" / "log.csv")
+    assert log_a == log_without_timings(tmp_path / "b" / "log.csv")
+    assert log_a != log_without_timings(tmp_path / "c" / "log.csv")
     assert a["final_pose"] == b["final_pose"] != c["final_pose"]
 
 

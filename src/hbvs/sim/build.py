@@ -25,9 +25,9 @@ from hbvs.sim.scene import (
 )
 from hbvs.sim.sensors import ImageSensor, PointsSensor, project, sample_wall_points
 from hbvs.sim.world import World
-from hbvs.vision.estimator import Estimator
 from hbvs.vision.interpret import Interpreter
 from hbvs.vision.rig import RigModel
+from hbvs.vision.tracking import make_estimator
 
 
 def build_camera(config: SimConfig) -> Camera:
@@ -139,7 +139,7 @@ def build_sensor(
     else:
         target = renderer.render(Pose(0.0, 0.0, 0.0))
     try:
-        estimator = Estimator(target, world.camera, config.vision)
+        estimator = make_estimator(target, world.camera, config.vision)
     except EstimationError as exc:
         raise ConfigError(f"the target image cannot be used: {exc}") from None
     return ImageSensor(world, renderer, estimator, config.sensor.effects(), config.faults, rng)

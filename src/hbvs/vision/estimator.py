@@ -152,7 +152,19 @@ class Estimator:
         )
         timings["epipoles"] = time.perf_counter() - t0
         est.timings_s = timings
+        est.measurement = est.measurement.with_timings(**timings)
         return est
+
+    def track_points(self) -> np.ndarray:
+        """Corners of the (undistorted) target to track, N x 2 pixels (Shi-Tomasi, found once)."""
+        if self._track_points is None:
+            self._target_grey = to_grey(self._undistort_image(self.target_image))
+            corners = cv2.goodFeaturesToTrack(
+                self._target_grey, 400, 0.01, 10, mask=self.target_mask, blockSize=7
+            )
+            found = corners is not None
+            self._track_points = corners.reshape(-1, 2).astype(float) if found else np.zeros((0, 2))
+        return self._track_points
 
     def _refine(self, image: np.ndarray, H: np.ndarray) -> np.ndarray:
         """One rectify-and-track pass: warp the current image onto the target, then track.
@@ -163,16 +175,7 @@ class Estimator:
         (Shi-Tomasi, found once) are tracked into the warped image, forward-backward checked,
         the residual homography is fitted robustly and ``H`` is composed with it.
         """
-        if self._track_points is None:
-            self._target_grey = to_grey(self._undistort_image(self.target_image))
-            corners = cv2.goodFeaturesToTrack(
-                self._target_grey, 400, 0.01, 10, mask=self.target_mask, blockSize=7
-            )
-            self._track_points = (
-                corners.reshape(-1, 2).astype(np.float64)
-                if corners is not None
-                else np.zeros((0, 2))
-            )
+        self.track_points()
         w, h = self.size
         margin = 15.0
         seen = (

@@ -14,12 +14,32 @@ from hbvs.vision.rig import RigParams
 EpipoleSource = Literal["homography", "fundamental", "rig"]
 
 
+class TrackingParams(BaseModel):
+    """Frame-to-frame tracking and when to re-anchor on the target."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    reanchor_every: int = Field(15, ge=1, description="full matching at least every N frames")
+    min_kept_ratio: float = Field(
+        0.5, gt=0, le=1, description="re-anchor when fewer of the anchor's points survive"
+    )
+    min_inlier_ratio: float = Field(0.7, gt=0, le=1, description="re-anchor below this")
+    max_rms_px: float = Field(1.5, gt=0, description="re-anchor above this residual")
+    window_px: int = Field(15, ge=5, le=51, description="Lucas-Kanade window")
+    levels: int = Field(2, ge=0, le=6, description="pyramid levels")
+    fb_max_px: float = Field(0.7, gt=0, description="largest forward-backward error kept")
+
+
 class EstimatorParams(BaseModel):
     """Everything the vision front end needs besides the images and the camera."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
+    frontend: Literal["features", "tracking"] = Field(
+        "features", description="match features every frame, or track between anchor frames"
+    )
     features: FeatureParams = FeatureParams()
+    tracking: TrackingParams = TrackingParams()
     homography: HomographyParams = HomographyParams()
     epipoles: EpipoleSource = Field("homography", description="where the epipoles come from")
     fundamental: FundamentalParams = FundamentalParams()

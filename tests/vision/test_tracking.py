@@ -1,0 +1,73 @@
+"""The tracking front end: close to SIFT every frame along a path, re-anchoring when needed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hbvs.geometry import Pose, homography_from_pose, transfer_points
+from hbvs.vision.estimator import Estimator, EstimatorParams
+from hbvs.vision.params import TrackingParams
+from hbvs.vision.tracking import TrackingEstimator, make_estimator
+
+from ..scenes import CAMERA, image
+
+TARGET = Pose(0.0, 0.0, 0.0)
+
+
+@pytest.fixture(scope="module")
+def path_frames():
+    path = [
+        Pose.from_degrees(0.12 * (1 - s), -0.40 * (1 - s), 20 * (1 - s))
+        for s in np.linspace(0, 0.9, 60)
+    ]
+    return path, [image("wall", p) for p in path]
+
+
+def test_tracking_stays_within_a_pixel_of_sift_every_frame(path_frames):
+    path, frames = path_frames
+    sift = Estimator(image("wall", TARGET), CAMERA, EstimatorParams())
+    trk = TrackingEstimator(image("wall", TARGET), CAMERA, EstimatorParams())
+    corners = CAMERA.corners()
+    diffs, truth = [], []
+    for p, img in zip(path, frames, strict=True):
+        a, b = sift.estimate(img), trk.estimate(img)
+        assert b.measurement.valid
+        diffs.append(
+            np.linalg.norm(
+                transfer_points(a.H_pixels, corners) - transfer_points(b.H_pixels, corners), axis=1
+            ).mean()
+        )
+        H = homography_from_pose(p, CAMERA.K, 0.5)
+        truth.append(
+            np.linalg.norm(
+                transfer_points(b.H_pixels, corners) - transfer_points(H, corners), axis=1
+            ).mean()
+        )
+    assert max(diffs) < 1.0
+    assert np.mean(truth) < 0.5
+    # anchored on the target at the start and every 15 frames, tracked in between
+    assert trk.anchors == pytest.approx(len(frames) / 15, abs=2)
+
+
+def test_tracking_reanchors_when_tracking_fails(path_frames):
+    _, frames = path_frames
+    trk = TrackingEstimator(
+        image("wall", TARGET), CAMERA, EstimatorParams(), TrackingParams(reanchor_every=1000)
+    )
+    trk.estimate(frames[0])
+    assert trk.anchors == 1
+    trk.estimate(frames[1])
+    assert trk.anchors == 1  # tracked
+    noise = np.random.default_rng(0).integers(0, 255, frames[2].shape, dtype=np.uint8)
+    m = trk.estimate(noise).measurement  # nothing to track: re-anchor, which fails honestly
+    assert trk.anchors == 2 and not m.valid
+    assert trk.estimate(frames[3]).measurement.valid and trk.anchors == 3
+
+
+def test_frontend_is_selectable():
+    assert isinstance(
+        make_estimator(image("wall", TARGET), CAMERA, EstimatorParams(frontend="tracking")),
+        TrackingEstimator,
+    )
+    assert type(make_estimator(image("wall", TARGET), CAMERA, EstimatorParams())) is Estimator
