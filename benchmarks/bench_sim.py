@@ -1,4 +1,4 @@
-"""Simulated steps per second in model mode, against a bare baseline timed in the same run.
+"""Simulated steps per second in model mode (the seed law), beside a bare baseline in the same run.
 
 The baseline is the least any model-mode step must do: the closed-form homography of the pose
 and one exact unicycle step, with no controller, filters or log. The ratio says what the rest
@@ -33,7 +33,11 @@ def baseline_steps_per_s(steps: int) -> float:
 
 def loop_steps_per_s(with_log: bool) -> tuple[float, int]:
     cfg = resolve_config(
-        overrides={"fidelity": "model", "noise": {"homography_px": 0.5, "epipole_px": 1.0}}
+        overrides={
+            "fidelity": "model",
+            "controller": {"name": "seed"},
+            "noise": {"homography_px": 0.5, "epipole_px": 1.0},
+        }
     )
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) if with_log else None
