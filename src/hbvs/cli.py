@@ -462,10 +462,16 @@ def cmd_drive(args: argparse.Namespace) -> int:
     return 0
 
 
+#: The e-puck camera window ``hbvs run --camera epuck`` asks for: grey, 80x50, zoom 8 (4000 bytes).
+EPUCK_WINDOW = (0, 80, 50, 8)
+
+
 def _camera_source(spec: str, link: Any = None, fresh: bool = True) -> Any:
     from hbvs.sources import FolderSource, LatestFrame, open_camera
 
     src = open_camera(spec, link)
+    if spec == "epuck" and link is not None:
+        link.set_camera(*EPUCK_WINDOW)
     return src if isinstance(src, FolderSource) or not fresh else LatestFrame(src)
 
 

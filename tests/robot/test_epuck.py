@@ -96,8 +96,12 @@ def test_camera_frames_decode(sim):
     img = np.zeros((8, 10, 3), np.uint8)
     img[..., 2] = 255  # red
     assert (decode_rgb565(rgb565_bytes(img), 10, 8) == img).all()
-    frame = EpuckLink(sim.port, "binary").get_image()
-    assert frame.shape == (40, 40, 3)
+    link = EpuckLink(sim.port, "ascii")
+    assert link.get_image().shape == (40, 40, 3)
+    link.set_camera(mode=0, width=64, height=48, zoom=4)
+    assert link.get_image().shape == (48, 64)
+    with pytest.raises(RobotError, match="at most 4056"):
+        link.set_camera(mode=1, width=64, height=48)
 
 
 def test_simulated_robot_moves_by_its_wheel_speeds(sim):

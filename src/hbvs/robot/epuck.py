@@ -94,7 +94,7 @@ class EpuckLink:
         self.port = port
         self.protocol = protocol
         self.max_steps = max_steps
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()  # the capture thread and the loop share the link
         try:
             self.serial = serial.Serial(port, baud, timeout=timeout, write_timeout=timeout)
         except (serial.SerialException, OSError) as exc:
@@ -177,19 +177,31 @@ class EpuckLink:
         except RobotError:
             pass
 
+    def set_camera(self, mode: int = 1, width: int = 40, height: int = 40, zoom: int = 8) -> None:
+        """Set the camera window (ASCII ``J,mode,w,h,zoom``; mode 0 grey, 1 RGB565).
+
+        The firmware's buffer holds at most 4056 bytes: ``width * height * (2 if colour)``.
+        """
+        size = width * height * (2 if mode == 1 else 1)
+        if size > 4056:
+            raise RobotError(
+                f"the e-puck camera window {width}x{height} needs {size} bytes; at most 4056"
+            )
+        self._ascii(f"J,{mode},{width},{height},{zoom}", "j")
+
     def get_image(self) -> np.ndarray:
         """One camera frame (binary ``-I``): 3 header bytes (mode, width, height), then pixels."""
-        header = self._io(bytes([binary_command("I"), 0]), 3)
-        mode, w, h = header
-        size = w * h * (2 if mode == 1 else 1)
-        try:
-            with self._lock:
+        with self._lock:  # header and pixels in one go: no command may come in between
+            header = self._io(bytes([binary_command("I"), 0]), 3)
+            mode, w, h = header
+            size = w * h * (2 if mode == 1 else 1)
+            try:
                 body = self.serial.read(size)
-        except self._errors as exc:
-            self.closed = True
-            raise RobotError(
-                f"the serial link to the e-puck on {self.port} was lost: {exc}"
-            ) from None
+            except self._errors as exc:
+                self.closed = True
+                raise RobotError(
+                    f"the serial link to the e-puck on {self.port} was lost: {exc}"
+                ) from None
         if len(body) != size:
             raise RobotError(f"short image from the e-puck: {len(body)} of {size} bytes")
         if mode == 1:

@@ -14,6 +14,7 @@ import threading
 import time
 from collections.abc import Callable
 
+import cv2
 import numpy as np
 
 from hbvs.geometry import Pose
@@ -69,6 +70,7 @@ class SimulatedEpuck:
         tty.setraw(self._slave)
         self.port = os.ttyname(self._slave)
         self.received: list[bytes] = []  # every request, as framed
+        self.window = (1, 40, 40)  # camera mode (1 colour RGB565, 0 grey), width, height
         self.speed = (0, 0)
         self._pose = start if start is not None else Pose(0.0, 0.0, 0.0)
         self._since = time.monotonic()
@@ -117,6 +119,12 @@ class SimulatedEpuck:
             if letter == "S":
                 self._set_speed(0, 0)
                 return b"s\r\n"
+            if letter == "J":
+                mode, w, h = int(args[0]), int(args[1]), int(args[2])
+                if w * h * (2 if mode == 1 else 1) > 4056:
+                    mode, w, h = 1, 40, 40  # the firmware falls back to 40x40 colour
+                self.window = (mode, w, h)
+                return b"j\r\n"
             if letter == "V":
                 return b"v,Version 2.0 (simulated) hbvs\r\nHW version: simulated\r\n"
         except (IndexError, ValueError):
@@ -136,9 +144,15 @@ class SimulatedEpuck:
             if c == _E:
                 out += struct.pack("<hh", *self.speed)
             elif c == _I:
-                img = self.camera(self.pose) if self.camera else np.zeros((40, 40, 3), np.uint8)
-                h, w = img.shape[:2]
-                out += bytes([1, w, h]) + rgb565_bytes(img)
+                mode, w, h = self.window
+                img = self.camera(self.pose) if self.camera else np.zeros((h, w, 3), np.uint8)
+                img = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)
+                if img.ndim == 2:
+                    img = cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
+                if mode == 1:
+                    out += bytes([1, w, h]) + rgb565_bytes(img)
+                else:
+                    out += bytes([0, w, h]) + cv2.cvtColor(img, cv2.COLOR_BGR2GRAY).tobytes()
             i += 1
         return out
 
