@@ -613,7 +613,11 @@ def cmd_config(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``hbvs`` argument parser."""
-    parser = _Parser(prog="hbvs", description=__doc__.splitlines()[0] if __doc__ else None)
+    parser = _Parser(
+        prog="hbvs",
+        description="Homography-based visual servoing for wheeled robots: simulate, estimate, "
+        "calibrate, sweep, and run on a robot.",
+    )
     parser.add_argument("--version", action="version", version=f"hbvs {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 

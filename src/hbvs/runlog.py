@@ -127,3 +127,23 @@ def read_log(path: Path) -> dict[str, list[str]]:
             for name in columns:
                 columns[name].append(row[name])
     return columns
+
+
+def open_run_folder(out_dir: Path, config_toml: str, extra_fields: Sequence[str]) -> RunLog:
+    """Create a run folder: the resolved ``config.toml`` and the log, opened for writing."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "config.toml").write_text(config_toml, encoding="utf-8")
+    return RunLog(out_dir / "log.csv", extra_fields)
+
+
+def close_run_folder(out_dir: Path, summary: dict, figures: bool) -> None:
+    """Finish a run folder: the figures (if asked and there are steps) and ``summary.json``."""
+    import json
+
+    out_dir = Path(out_dir)
+    if figures and summary.get("iterations"):
+        from hbvs.report import make_figures
+
+        summary["figures"] = [p.name for p in make_figures(out_dir)]
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")

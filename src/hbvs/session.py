@@ -6,7 +6,6 @@ The same run folder as ``hbvs simulate`` (``config.toml``, ``log.csv`` written a
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -26,7 +25,7 @@ from hbvs.errors import ConfigError, RobotError
 from hbvs.loop import Drive, run_loop
 from hbvs.measurement import Measurement
 from hbvs.robot.diffdrive import DiffDrive
-from hbvs.runlog import RunLog
+from hbvs.runlog import close_run_folder, open_run_folder
 from hbvs.sources import FrameRecorder, Source
 from hbvs.vision.estimator import Estimate, Estimator
 
@@ -109,10 +108,7 @@ def run_session(
     )
     log = None
     if out_dir is not None:
-        out_dir = Path(out_dir)
-        out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "config.toml").write_text(dump_config(config), encoding="utf-8")
-        log = RunLog(out_dir / "log.csv", controller.telemetry_fields)
+        log = open_run_folder(out_dir, dump_config(config), controller.telemetry_fields)
     started = time.perf_counter()
     try:
         result = run_loop(sensor, controller, drive, timing, log, on_step)
@@ -139,11 +135,7 @@ def run_session(
         "wall_time_s": wall,
     }
     if out_dir is not None:
-        if figures and result.iterations:
-            from hbvs.report import make_figures
-
-            summary["figures"] = [p.name for p in make_figures(out_dir)]
-        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", "utf-8")
+        close_run_folder(out_dir, summary, figures)
     return summary
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Callable
@@ -16,7 +15,7 @@ from hbvs.control.base import Command
 from hbvs.errors import ConfigError
 from hbvs.geometry import Pose, wrap_angle
 from hbvs.loop import RunResult, run_loop
-from hbvs.runlog import RunLog
+from hbvs.runlog import close_run_folder, open_run_folder
 from hbvs.session import make_controller
 from hbvs.sim.build import build_camera, build_scene, build_sensor
 from hbvs.sim.world import SimDrive, World, visibility_problem
@@ -171,10 +170,7 @@ def simulate(
     drive = SimDrive(world, config.robot.drive())
     log = None
     if out_dir is not None:
-        out_dir = Path(out_dir)
-        out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "config.toml").write_text(dump_config(config), encoding="utf-8")
-        log = RunLog(out_dir / "log.csv", controller.telemetry_fields)
+        log = open_run_folder(out_dir, dump_config(config), controller.telemetry_fields)
     watch = ViewWatch(world)
     hooks: list[Callable[[int, float, Command], None]] = [watch]
     if on_step:
@@ -211,9 +207,5 @@ def simulate(
     summary["steps_without_measurement"] = watch.held
     summary["reversals"] = getattr(controller, "reversals", None)
     if out_dir is not None:
-        if figures:
-            from hbvs.report import make_figures
-
-            summary["figures"] = [p.name for p in make_figures(out_dir)]
-        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", "utf-8")
+        close_run_folder(out_dir, summary, figures)
     return summary
