@@ -159,8 +159,10 @@ class Estimator:
         """Corners of the (undistorted) target to track, N x 2 pixels (Shi-Tomasi, found once)."""
         if self._track_points is None:
             self._target_grey = to_grey(self._undistort_image(self.target_image))
+            # about one corner per 770 pixels: 400 at 640x480, 100 at 320x240
+            n = int(np.clip(self.size[0] * self.size[1] / 768, 100, 400))
             corners = cv2.goodFeaturesToTrack(
-                self._target_grey, 400, 0.01, 10, mask=self.target_mask, blockSize=7
+                self._target_grey, n, 0.01, 10, mask=self.target_mask, blockSize=7
             )
             found = corners is not None
             self._track_points = corners.reshape(-1, 2).astype(float) if found else np.zeros((0, 2))
@@ -172,7 +174,7 @@ class Estimator:
         The current image warped by ``H^-1`` differs from the target by a homography close to
         the identity, where patches look alike and Lucas-Kanade positions carry no perspective
         bias (as feature positions under strong perspective do). Corners of the target
-        (Shi-Tomasi, found once) are tracked into the warped image, forward-backward checked,
+        (Shi-Tomasi, found once) are tracked into the warped image,
         the residual homography is fitted robustly and ``H`` is composed with it.
         """
         self.track_points()
@@ -190,9 +192,9 @@ class Estimator:
         p0 = self._track_points[inside].astype(np.float32).reshape(-1, 1, 2)
         lk = {"winSize": (17, 17), "maxLevel": 2, "criteria": _LK_CRITERIA}
         p1, st1, _ = cv2.calcOpticalFlowPyrLK(self._target_grey, warped, p0, None, **lk)
-        p0r, st2, _ = cv2.calcOpticalFlowPyrLK(warped, self._target_grey, p1, None, **lk)
-        ok = (st1.ravel() == 1) & (st2.ravel() == 1)
-        ok &= np.linalg.norm((p0r - p0).reshape(-1, 2), axis=1) < 0.5
+        # the residual motion is small (under a pixel or two): no backward check is needed, the
+        # robust fit below rejects the few bad tracks
+        ok = st1.ravel() == 1
         src, dst = p0.reshape(-1, 2)[ok].astype(float), p1.reshape(-1, 2)[ok].astype(float)
         if len(src) < self.params.homography.min_inliers:
             return H

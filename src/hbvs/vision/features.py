@@ -20,7 +20,9 @@ class FeatureParams(BaseModel):
     detector: Literal["sift", "orb"] = Field("sift", description="SIFT (accurate) or ORB (fast)")
     max_features: int = Field(2000, ge=10, le=100_000, description="features kept per image")
     ratio: float = Field(0.8, gt=0, le=1, description="Lowe's ratio test (1 disables)")
-    mutual: bool = Field(True, description="one-to-one: a target feature matched at most once")
+    mutual: bool = Field(
+        True, description="keep a pair only if each is the other's nearest neighbour"
+    )
     min_features: int = Field(20, ge=4, description="fewer features than this: an image too bland")
 
 
@@ -122,8 +124,9 @@ class TargetMatcher:
 
     For each current feature the two nearest target descriptors are found (brute force: exact
     and deterministic, unlike a randomised k-d tree), Lowe's ratio test keeps the distinctive
-    ones, and the one-to-one check keeps, for a target feature chosen by several current ones,
-    only the closest (so no target point is matched twice).
+    ones, and the mutual check keeps a pair only if the target descriptor's own nearest current
+    descriptor is that feature (searched for the candidate target descriptors only, which is
+    cheap); so no target point is matched twice.
 
     Parameters
     ----------
@@ -154,12 +157,12 @@ class TargetMatcher:
             if ratio >= 1.0 or m.distance < ratio * n.distance
         ]
         if self.params.mutual and pairs:
-            # one-to-one: a target feature chosen by several current ones keeps the closest
-            best: dict[int, tuple[int, int, float]] = {}
-            for p in pairs:
-                if p[0] not in best or p[2] < best[p[0]][2]:
-                    best[p[0]] = p
-            pairs = list(best.values())
+            # mutual: the target descriptor's own nearest current descriptor must be this one
+            # (searched for the candidate target descriptors only)
+            cand = np.unique([p[0] for p in pairs])
+            back = self._bf.match(self.target.descriptors[cand], current.descriptors)
+            nearest = {int(cand[b.queryIdx]): b.trainIdx for b in back}
+            pairs = [p for p in pairs if nearest.get(p[0]) == p[1]]
         if not pairs:
             return empty
         t, q, d = (np.array(v) for v in zip(*pairs, strict=True))
