@@ -10,13 +10,10 @@ from hbvs.calibration import board_points, calibrate
 from hbvs.errors import EstimationError, InputError
 
 
-@pytest.fixture(scope="module")
-def reference(request):
-    from .support import SHARED_DATA
-
-    path = SHARED_DATA / "chessboard_left" / "left_intrinsics.yml"
-    if not path.is_file():
-        pytest.skip(f"{path} is absent")
+@pytest.fixture
+def reference(shared_data):
+    """OpenCV's reference calibration of the views (absent data: skipped, but never on CI)."""
+    path = shared_data / "chessboard_left" / "left_intrinsics.yml"
     fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
     K = fs.getNode("camera_matrix").mat()
     fs.release()
