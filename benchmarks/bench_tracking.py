@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 
 from hbvs.camera import Camera
-from hbvs.geometry import Pose, homography_from_pose, transfer_points
+from hbvs.geometry import Pose, homography_from_pose, transfer_distance
 from hbvs.sim.render import Renderer, SensorEffects
 from hbvs.sim.scene import Scene, newspaper_texture, wall_plane
 from hbvs.sim.world import Wall
@@ -54,17 +54,9 @@ def main() -> None:
         t2 = time.perf_counter()
         t_sift.append(t1 - t0)
         t_trk.append(t2 - t1)
-        diff.append(
-            np.linalg.norm(
-                transfer_points(a.H_pixels, corners) - transfer_points(b.H_pixels, corners), axis=1
-            ).mean()
-        )
+        diff.append(transfer_distance(a.H_pixels, b.H_pixels, corners))
         H = homography_from_pose(pose, cam.K, 0.5)
-        truth.append(
-            np.linalg.norm(
-                transfer_points(b.H_pixels, corners) - transfer_points(H, corners), axis=1
-            ).mean()
-        )
+        truth.append(transfer_distance(b.H_pixels, H, corners))
     res = {
         "frames": args.frames,
         "sift_ms": {

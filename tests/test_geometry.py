@@ -25,6 +25,7 @@ from hbvs.geometry import (
     psi_from_epipole,
     psi_from_pose,
     rotation,
+    transfer_distance,
     transfer_points,
     uncentre_homography,
     wrap_angle,
@@ -191,3 +192,10 @@ def test_shapes_are_checked():
         transfer_points(np.eye(3), np.zeros((3, 3)))
     with pytest.raises(GeometryError, match="positive"):
         homography_from_pose(Pose(0, 0, 0), np.eye(3), 0.0)
+
+
+def test_transfer_distance():
+    shift = np.array([[1.0, 0.0, 3.0], [0.0, 1.0, 4.0], [0.0, 0.0, 1.0]])
+    pts = np.array([[0.0, 0.0], [10.0, 5.0]])
+    assert transfer_distance(shift, np.eye(3), pts) == pytest.approx(5.0)
+    assert transfer_distance(np.eye(3), np.eye(3), pts) == 0.0

@@ -357,3 +357,14 @@ def normal_candidates(M: np.ndarray) -> list[tuple[float, float]]:
         r = (M[0, 0] - c) / d1 if abs(d1) >= abs(d2) else (M[2, 0] + s) / d2
         out.append((float(wrap_angle(phi)), float(r)))
     return out
+
+
+def transfer_distance(H_a: np.ndarray, H_b: np.ndarray, points: np.ndarray) -> float:
+    """Mean distance (pixels) between ``points`` transferred by two homographies.
+
+    The usual way to compare homographies: with the image corners as ``points`` it is the mean
+    corner transfer error of ``H_a`` against ``H_b``.
+    """
+    return float(
+        np.linalg.norm(transfer_points(H_a, points) - transfer_points(H_b, points), axis=1).mean()
+    )

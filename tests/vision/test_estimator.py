@@ -13,7 +13,7 @@ from hbvs.geometry import (
     homography_from_pose,
     normalise_homography,
     psi_from_pose,
-    transfer_points,
+    transfer_distance,
 )
 from hbvs.vision.estimator import Estimator, EstimatorParams, NormalTracker, estimate_pair
 from hbvs.vision.rig import RigParams
@@ -43,10 +43,8 @@ def test_homography_of_rendered_views_matches_the_closed_form(wall_estimator, po
     H = _closed_form(pose)
     # transferred points (the image corners) within 0.5 px
     corners = CAMERA.corners()
-    err = np.linalg.norm(
-        transfer_points(est.H_pixels, corners) - transfer_points(H, corners), axis=1
-    )
-    assert err.mean() < 0.5
+    err = transfer_distance(est.H_pixels, H, corners)
+    assert err < 0.5
     Hn = normalise_homography(H, CAMERA.principal_point)
     assert m.h13 == pytest.approx(Hn[0, 2], abs=0.5)
     assert m.h33 == pytest.approx(Hn[2, 2], rel=2e-3)
@@ -189,7 +187,5 @@ def test_orb_front_end_works_too():
     est = estimate_pair(image("wall", TARGET), image("wall", STARTS[1]), CAMERA, params)
     H = _closed_form(STARTS[1])
     corners = CAMERA.corners()
-    err = np.linalg.norm(
-        transfer_points(est.H_pixels, corners) - transfer_points(H, corners), axis=1
-    )
-    assert err.mean() < 2.0
+    err = transfer_distance(est.H_pixels, H, corners)
+    assert err < 2.0

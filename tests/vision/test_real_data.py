@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hbvs.camera import Camera
-from hbvs.geometry import transfer_points
+from hbvs.geometry import transfer_distance
 from hbvs.imageio import read_image
 from hbvs.vision.estimator import EstimatorParams, estimate_pair
 
@@ -25,9 +25,7 @@ def test_graffiti_corner_transfer_against_ground_truth(shared_data, k, limit_px,
     params = EstimatorParams(features={"max_features": features}, refine_passes=refine)
     est = estimate_pair(img1, imgk, camera, params)
     corners = camera.corners()
-    err = np.linalg.norm(
-        transfer_points(est.H_pixels, corners) - transfer_points(H_true, corners), axis=1
-    )
-    assert err.mean() <= limit_px
+    err = transfer_distance(est.H_pixels, H_true, corners)
+    assert err <= limit_px
     if refine:  # the rectify-and-track pass removes most of the perspective bias
-        assert err.mean() <= 1.0
+        assert err <= 1.0

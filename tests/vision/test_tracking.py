@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hbvs.geometry import Pose, homography_from_pose, transfer_points
+from hbvs.geometry import Pose, homography_from_pose, transfer_distance
 from hbvs.vision.estimator import Estimator, EstimatorParams
 from hbvs.vision.params import TrackingParams
 from hbvs.vision.tracking import TrackingEstimator, make_estimator
@@ -33,17 +33,9 @@ def test_tracking_stays_within_a_pixel_of_sift_every_frame(path_frames):
     for p, img in zip(path, frames, strict=True):
         a, b = sift.estimate(img), trk.estimate(img)
         assert b.measurement.valid
-        diffs.append(
-            np.linalg.norm(
-                transfer_points(a.H_pixels, corners) - transfer_points(b.H_pixels, corners), axis=1
-            ).mean()
-        )
+        diffs.append(transfer_distance(a.H_pixels, b.H_pixels, corners))
         H = homography_from_pose(p, CAMERA.K, 0.5)
-        truth.append(
-            np.linalg.norm(
-                transfer_points(b.H_pixels, corners) - transfer_points(H, corners), axis=1
-            ).mean()
-        )
+        truth.append(transfer_distance(b.H_pixels, H, corners))
     assert max(diffs) < 1.0
     assert np.mean(truth) < 0.5
     # anchored on the target at the start and every 15 frames, tracked in between
