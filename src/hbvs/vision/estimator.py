@@ -24,8 +24,8 @@ from hbvs.errors import EstimationError
 from hbvs.geometry import transfer_points
 from hbvs.imageio import to_grey
 from hbvs.measurement import Measurement
-from hbvs.vision.features import Features, TargetMatcher, detect, make_detector
-from hbvs.vision.homography import fit_homography_dlt, fit_homography_robust
+from hbvs.vision.features import Features, Matches, TargetMatcher, detect, make_detector
+from hbvs.vision.homography import HomographyFit, fit_homography_dlt, fit_homography_robust
 from hbvs.vision.interpret import Estimate, Interpreter, NormalTracker
 from hbvs.vision.params import EpipoleSource, EstimatorParams
 from hbvs.vision.rig import Rig
@@ -100,10 +100,31 @@ class Estimator:
         """``(width, height)`` of the images."""
         return self.camera.width, self.camera.height
 
-    def _undistort_image(self, image: np.ndarray) -> np.ndarray:
+    def undistort_image(self, image: np.ndarray) -> np.ndarray:
+        """The image with lens distortion removed (the image itself for an ideal camera)."""
         if self._maps is None:
             return image
         return cv2.remap(image, *self._maps, cv2.INTER_LINEAR)
+
+    def next_frame(self) -> int:
+        """Count one camera frame; returns its index (the rig source uses every N-th)."""
+        frame = self._frame
+        self._frame += 1
+        return frame
+
+    def interpret(
+        self,
+        t: float,
+        frame: int,
+        image: np.ndarray,
+        H: np.ndarray,
+        fit: HomographyFit,
+        matches: Matches,
+    ) -> Estimate:
+        """Decompose a fitted homography of ``image`` into the estimate (epipoles, pose)."""
+        return self.interpreter.interpret(
+            t, frame, H, fit, matches, lambda: self.rig.find(image, self._distorted_homography(H))
+        )
 
     def measure(self, image: np.ndarray, t: float) -> Measurement:
         """The measurement of one image (what the loop's sensor needs)."""
@@ -115,8 +136,7 @@ class Estimator:
         An image the front end cannot use gives an invalid measurement whose ``reason`` says why.
         """
         timings: dict[str, float] = {}
-        frame = self._frame
-        self._frame += 1
+        frame = self.next_frame()
         h, w = image.shape[:2]
         if (w, h) != self.size:
             msg = f"the image is {w}x{h} but the calibration is for {self.size[0]}x{self.size[1]}"
@@ -147,9 +167,7 @@ class Estimator:
             return Estimate(Measurement.invalid(t, str(exc)), matches=matches, timings_s=timings)
         timings["fit"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        est = self.interpreter.interpret(
-            t, frame, H, fit, matches, lambda: self.rig.find(image, self._distorted_homography(H))
-        )
+        est = self.interpret(t, frame, image, H, fit, matches)
         timings["epipoles"] = time.perf_counter() - t0
         est.timings_s = timings
         est.measurement = est.measurement.with_timings(**timings)
@@ -158,7 +176,7 @@ class Estimator:
     def track_points(self) -> np.ndarray:
         """Corners of the (undistorted) target to track, N x 2 pixels (Shi-Tomasi, found once)."""
         if self._track_points is None:
-            self._target_grey = to_grey(self._undistort_image(self.target_image))
+            self._target_grey = to_grey(self.undistort_image(self.target_image))
             # about one corner per 770 pixels: 400 at 640x480, 100 at 320x240
             n = int(np.clip(self.size[0] * self.size[1] / 768, 100, 400))
             corners = cv2.goodFeaturesToTrack(
@@ -187,7 +205,7 @@ class Estimator:
         inside &= (seen[:, 1] > margin) & (seen[:, 1] < h - margin)
         if inside.sum() < self.params.homography.min_inliers:
             return H
-        current = to_grey(self._undistort_image(image))
+        current = to_grey(self.undistort_image(image))
         warped = cv2.warpPerspective(current, np.linalg.inv(H), (w, h), flags=cv2.INTER_LINEAR)
         p0 = self._track_points[inside].astype(np.float32).reshape(-1, 1, 2)
         lk = {"winSize": (17, 17), "maxLevel": 2, "criteria": _LK_CRITERIA}

@@ -63,7 +63,6 @@ class TrackingEstimator:
         self._anchor_count = 0
         self._since_anchor = 0
         self.anchors = 0
-        self._frame = 0
 
     def measure(self, image: np.ndarray, t: float) -> Measurement:
         """The measurement of one image."""
@@ -72,7 +71,6 @@ class TrackingEstimator:
     def _anchor(self, image: np.ndarray, grey: np.ndarray, t: float) -> Estimate:
         est = self.full.estimate(image, t)
         self.anchors += 1
-        self._frame = self.full._frame
         if not est.measurement.valid or est.H_pixels is None:
             self._prev = None
             return est
@@ -95,11 +93,7 @@ class TrackingEstimator:
 
     def estimate(self, image: np.ndarray, t: float = 0.0) -> Estimate:
         """Track (or re-anchor) and decompose one image; never raises for an unusable image."""
-        grey = (
-            to_grey(self.full._undistort_image(image))
-            if self.camera.has_distortion
-            else to_grey(image)
-        )
+        grey = to_grey(self.full.undistort_image(image))
         tp = self.tracking
         if self._prev is None or self._since_anchor + 1 >= tp.reanchor_every:
             return self._anchor(image, grey, t)
@@ -129,19 +123,10 @@ class TrackingEstimator:
         self._target_pts, self._current_pts = target[inl], tracked[inl]
         self._prev = grey
         self._since_anchor += 1
-        frame = self._frame
-        self._frame += 1
-        self.full._frame = self._frame
+        frame = self.full.next_frame()
         t0 = time.perf_counter()
         matches = Matches(self._target_pts, self._current_pts, np.zeros(int(inl.sum())))
-        est = self.full.interpreter.interpret(
-            t,
-            frame,
-            fit.H,
-            fit,
-            matches,
-            lambda: self.full.rig.find(image, self.full._distorted_homography(fit.H)),
-        )
+        est = self.full.interpret(t, frame, image, fit.H, fit, matches)
         est.timings_s = {"tracking": t_track, "fit": t_fit, "epipoles": time.perf_counter() - t0}
         est.measurement = est.measurement.with_timings(**est.timings_s)
         return est
