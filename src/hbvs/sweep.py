@@ -151,8 +151,7 @@ ROW_FIELDS = (
 
 def run_task(task: Task) -> dict[str, Any]:
     """Run one task (in a worker process or on a Dask worker); return its CSV row."""
-    from hbvs.config import SimConfig
-    from hbvs.sim.run import simulate
+    from hbvs.sim.run import simulate  # here, so that the module stays light to import
 
     config = SimConfig.model_validate(task.config)
     s = simulate(config, None, figures=False)
@@ -346,25 +345,20 @@ def convergence_maps(
                     label="success",
                 )
                 fig.colorbar(sc, ax=ax, label="final error (mm)")
-            if bad:
-                lost = [r for r in bad if r["target_lost"]]
-                other = [r for r in bad if not r["target_lost"]]
-                ax.scatter(
-                    [r["x_m"] for r in other],
-                    [r["z_m"] for r in other],
-                    marker="x",
-                    c="tab:red",
-                    s=36,
-                    label="missed target",
-                )
-                ax.scatter(
-                    [r["x_m"] for r in lost],
-                    [r["z_m"] for r in lost],
-                    marker="^",
-                    c="tab:orange",
-                    s=36,
-                    label="target lost",
-                )
+            for failed, marker, colour, label in (
+                (False, "x", "tab:red", "missed target"),
+                (True, "^", "tab:orange", "target lost"),
+            ):
+                pts = [r for r in bad if bool(r["target_lost"]) is failed]
+                if pts:
+                    ax.scatter(
+                        [r["x_m"] for r in pts],
+                        [r["z_m"] for r in pts],
+                        marker=marker,
+                        c=colour,
+                        s=36,
+                        label=label,
+                    )
             ax.plot(0, 0, "k*", ms=12)
             ax.set_title(f"{name}: phi in [{edges[i]:.0f}, {edges[i + 1]:.0f}) deg")
             ax.set_xlabel("x (m)")
