@@ -1,0 +1,219 @@
+"""hbvs against real ROS 2: rclpy nodes over loopback in a private network namespace.
+
+A simulated robot node (``tests/ros2/sim_robot_node.py``) renders its camera's view, publishes
+it with CameraInfo and drives a unicycle from ``cmd_vel``; ``hbvs run`` homes it with no
+``--calibration`` (camera_info gives it). Both run with the ROS 2 test environment's Python
+(``tests/ros2/rosenv.py``: ``HBVS_ROS_PYTHON``, or built once into a cache), inside
+``unshare -n`` (``-rn`` when not root) with only ``lo`` up, so no traffic leaves the machine.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from hbvs.core.camera import Camera
+from hbvs.core.camera_files import save_camera
+
+from ..ros2.rosenv import ros_python as find_ros_python
+from ..support import ROOT
+
+RUNNER = ROOT / "tests" / "ros2" / "netns_run.py"
+START = "0.12,-0.40,20"
+#: Homing runs use the synchronous robot (one loop period per command: 1 / 5 Hz).
+LOCKSTEP = ["--lockstep", "0.2"]
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="session")
+def ros_python():
+    return find_ros_python()
+
+
+def unshare() -> list[str]:
+    if shutil.which("unshare") is None:
+        pytest.fail("the ROS 2 tests need unshare (util-linux) for a private network namespace")
+    return ["unshare", "-n"] if os.geteuid() == 0 else ["unshare", "-rn"]
+
+
+def closed_loop(ros_python, tmp_path, node, hbvs, interrupt=None) -> dict:
+    """Run the node and ``hbvs`` in a fresh network namespace (``interrupt``: a signal to send
+    hbvs once the robot drives); what they did."""
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    spec = {"dir": str(tmp_path), "node": node, "hbvs": hbvs, "interrupt": interrupt is not None}
+    if interrupt is not None:
+        spec["signal"] = int(interrupt)
+    (tmp_path / "spec.json").write_text(json.dumps(spec))
+    env = {
+        **os.environ,
+        "PYTHONPATH": str(ROOT / "src"),
+        "ROS_LOG_DIR": str(tmp_path / "ros_log"),
+        "PYTHONUNBUFFERED": "1",
+    }
+    for name in ("PYTHONHOME", "_ROS_WHEELS_BOOTSTRAP_COMPLETE", "VIRTUAL_ENV"):
+        env.pop(name, None)
+    cmd = [*unshare(), str(ros_python), str(RUNNER), str(tmp_path / "spec.json")]
+    res = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=400)
+    assert res.returncode == 0, res.stdout + res.stderr
+    out = json.loads(res.stdout)
+    assert out["node"] is not None, out["node_stderr"]
+    return out
+
+
+def hbvs_run(world_dir, out_dir, *extra) -> list[str]:
+    return [
+        "run",
+        "--target",
+        str(world_dir / "target.png"),
+        "--rate",
+        "5",
+        "--duration",
+        "90",
+        "--out",
+        str(out_dir),
+        "--json",
+        *extra,
+    ]
+
+
+def assert_stopped_after(commands, moment) -> None:
+    """The robot drove before ``moment`` (monotonic seconds, the clock all processes share) and
+    the last command, received after it, is zero."""
+    assert moment is not None
+    before = [c for c in commands if c[0] < moment]
+    after = [c for c in commands if c[0] >= moment]
+    assert any(v != 0.0 for _, v, _ in before), commands  # it was driving
+    assert after and after[-1][1:] == [0.0, 0.0], (moment, commands[-5:])
+
+
+def assert_homed_and_stopped(out) -> dict:
+    assert out["code"] == 0, out["stderr"]
+    summary = json.loads(out["stdout"])
+    assert summary["stop_reason"] == "converged"
+    x, z, phi = out["node"]["final"]
+    assert math.hypot(x, z) <= 0.01, out["node"]["final"]
+    assert abs(math.degrees(phi)) <= 0.5, out["node"]["final"]
+    commands = out["node"]["commands"]
+    assert any(v != 0.0 for _, v, _ in commands)  # it did drive
+    assert commands[-1][1:] == [0.0, 0.0]  # and the last command stopped it
+    assert len(commands) >= summary["iterations"]  # one command per loop step at least
+    return summary
+
+
+def test_hbvs_homes_a_ros2_robot_from_raw_images_and_camera_info(ros_python, world, tmp_path):
+    d, _ = world
+    node = ["--start", START, "--encoding", "rgb8", *LOCKSTEP]  # /image_raw, /camera_info
+    hbvs = hbvs_run(d, tmp_path / "run", "--robot", "ros2", "--camera", "ros2")
+    out = closed_loop(ros_python, tmp_path, node, hbvs)
+    assert_homed_and_stopped(out)
+    assert "warning" not in out["stderr"]
+
+
+def test_hbvs_homes_the_epuck_ros2_setup_from_jpeg(ros_python, world, tmp_path):
+    """The Pi-puck's epuck_ros2 topics: JPEG CompressedImage, format "jpeg"."""
+    d, _ = world
+    node = ["--start", START, "--encoding", "jpeg", "--image-topic", "/image_raw/compressed"]
+    node += LOCKSTEP
+    hbvs = hbvs_run(
+        d, tmp_path / "run", "--robot", "ros2", "--camera", "ros2", "--ros2-preset", "epuck_ros2"
+    )
+    assert_homed_and_stopped(closed_loop(ros_python, tmp_path, node, hbvs))
+
+
+def test_hbvs_homes_the_webots_setup_bgra8_twist_stamped_in_a_namespace(
+    ros_python, world, tmp_path
+):
+    """webots_ros2_epuck's topics under a namespace: bgra8 images, TwistStamped commands (what
+    its diff-drive controller takes from Jazzy on)."""
+    d, _ = world
+    node = [
+        "--start",
+        START,
+        "--encoding",
+        "bgra8",
+        "--image-topic",
+        "/epuck/camera/image_color",
+        "--info-topic",
+        "/epuck/camera/camera_info",
+        "--cmd-topic",
+        "/epuck/cmd_vel",
+        "--stamped",
+        *LOCKSTEP,
+    ]
+    extra = ["--robot", "ros2", "--camera", "ros2", "--ros2-preset", "webots_epuck"]
+    hbvs = hbvs_run(d, tmp_path / "run", *extra, "--ros2-namespace", "epuck")
+    assert_homed_and_stopped(closed_loop(ros_python, tmp_path, node, hbvs))
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_stop_signal_leaves_a_zero_twist_last(ros_python, world, tmp_path, signum):
+    """Ctrl-C, or ``kill`` (as ROS launch and systemd stop processes)."""
+    d, _ = world
+    node = ["--start", START, "--encoding", "mono8", "--best-effort"]  # sensor-data QoS
+    hbvs = hbvs_run(d, tmp_path / "run", "--robot", "ros2", "--camera", "ros2")
+    out = closed_loop(ros_python, tmp_path, node, hbvs, interrupt=signum)
+    assert out["code"] != 0, out["stderr"]
+    assert "Traceback" not in out["stderr"]
+    assert_stopped_after(out["node"]["commands"], out["interrupted"])
+
+
+def test_a_lost_camera_ends_the_run_stopped_and_a_calibration_mismatch_warns_once(
+    ros_python, world, tmp_path
+):
+    """The camera stops 2 s after the robot starts moving: ``camera lost``, zero Twist last.
+    Then a calibration file that differs from camera_info: it is used, with one warning line."""
+    d, renderer = world
+    K = renderer.camera.K.copy()
+    K[0, 0] *= 1.05  # fx 5 % off
+    wrong = save_camera(Camera(640, 480, K), tmp_path / "wrong.yaml")
+    node = ["--start", START, "--encoding", "bgr8", "--camera-dies", "2"]
+    hbvs = hbvs_run(d, tmp_path / "run", "--robot", "ros2", "--camera", "ros2")
+    hbvs += ["--calibration", str(d / "camera.yaml")]
+    out = closed_loop(ros_python, tmp_path, node, hbvs)
+    summary = json.loads(out["stdout"])
+    assert out["code"] != 0 and summary["stop_reason"] == "camera lost", out["stderr"]
+    assert_stopped_after(out["node"]["commands"], out["node"]["camera_died"])
+    assert "warning" not in out["stderr"]  # the right calibration: no warning
+
+    hbvs = hbvs_run(d, tmp_path / "run-b", "--robot", "ros2", "--camera", "ros2")
+    hbvs += ["--calibration", str(wrong)]
+    out = closed_loop(ros_python, tmp_path / "b", node, hbvs)
+    warnings = [line for line in out["stderr"].splitlines() if line.startswith("warning:")]
+    assert len(warnings) == 1 and "differs from camera_info" in warnings[0], out["stderr"]
+
+
+def test_no_camera_info_and_no_calibration_is_one_line(ros_python, world, tmp_path):
+    d, _ = world
+    node = ["--start", START, "--encoding", "rgb8", "--info", "none"]
+    hbvs = hbvs_run(d, tmp_path / "run", "--robot", "ros2", "--camera", "ros2")
+    out = closed_loop(ros_python, tmp_path, node, [*hbvs, "--ros2-wait", "3"])
+    assert out["code"] == 1
+    lines = out["stderr"].strip().splitlines()
+    assert len(lines) == 1 and "no camera_info on /camera_info within 3 s" in lines[0], lines
+    assert out["node"]["commands"] == []  # nothing was ever sent
+
+
+def test_the_ros_environment_is_separate_from_hbvs(ros_python):
+    """rclpy lives in the ROS 2 test environment only, never among hbvs's dependencies."""
+    meta = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    listed = meta["dependencies"] + [
+        r for reqs in meta["optional-dependencies"].values() for r in reqs
+    ]
+    assert not [r for r in listed if r.lower().startswith(("ros-", "rclpy"))]
+    res = subprocess.run(
+        [str(ros_python), "-c", "import sys, rclpy, sensor_msgs.msg; print(sys.prefix)"],
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 0, res.stderr
+    assert Path(res.stdout.strip()) != Path(sys.prefix)
