@@ -52,26 +52,63 @@ def test_target_far_outside_the_band_turns_in_place():
     assert cmd.v == 0.0 and cmd.w < 0
 
 
-def test_lateral_error_at_the_target_depth_makes_it_reverse():
+def _settle(c, x, z, phi_deg, t0=1.0, noise=0.0, seed=0):
+    """Feed frames while the controller settles; returns the command that ends the settle."""
+    rng = np.random.default_rng(seed)
+    for k in range(100):
+        dx, dz = rng.normal(0.0, noise, 2) if noise else (0.0, 0.0)
+        cmd = c.update(_m(x + dx, z + dz, phi_deg, t0 + 0.1 * k))
+        if c.phase is not Phase.SETTLE:
+            c.t_next = t0 + 0.1 * (k + 1)  # the time of the next frame, for the test
+            return cmd
+    raise AssertionError("the settle never ended")
+
+
+def test_arriving_it_stands_still_then_a_large_lateral_error_makes_it_reverse():
     c = FovHomingController(FovHomingParams(), HFOV)
     c.update(_m(0.03, -0.3, 0.0))
     cmd = c.update(_m(0.03, -0.001, 0.0))
+    assert c.phase is Phase.SETTLE and (cmd.v, cmd.w) == (0.0, 0.0)
+    cmd = _settle(c, 0.03, -0.001, 0.0)
     assert c.phase is Phase.REVERSE and c.reversals == 1
     assert cmd.v < 0
 
 
-def test_align_then_stop():
+def test_a_small_lateral_error_is_shifted_away_heading_first():
     c = FovHomingController(FovHomingParams(), HFOV)
     c.update(_m(0.0, -0.3, 0.0))
-    cmd = c.update(_m(0.001, -0.001, 3.0))
-    assert c.phase is Phase.ALIGN and cmd.v == 0.0 and cmd.w < 0
-    statuses = [c.update(_m(0.001, -0.001, 0.1)).status for _ in range(3)]
-    assert statuses == [Status.RUNNING, Status.RUNNING, Status.CONVERGED]
+    c.update(_m(0.002, -0.001, 0.0))
+    cmd = _settle(c, 0.002, -0.001, 0.0)
+    assert c.phase is Phase.TURN and c.corrections == 1
+    cmd = c.update(_m(0.002, -0.001, 0.0, c.t_next))
+    # right of the axis: backing up turned to the right (negative heading) removes x
+    assert cmd.v == 0.0 and cmd.w < 0
+
+
+def test_at_the_noise_limit_it_stops_and_says_where():
+    c = FovHomingController(FovHomingParams(), HFOV)
+    c.update(_m(0.0, -0.3, 0.0))
+    c.update(_m(0.0, -0.001, 0.0))
+    # 0.2 mm of noise around a pose 0.05 mm from the target: nothing worth correcting
+    cmd = _settle(c, 5e-5, 0.0, 0.0, noise=2e-4)
+    assert cmd.status is Status.CONVERGED and c.phase is Phase.DONE
+    assert "noise limit" in cmd.message and (cmd.v, cmd.w) == (0.0, 0.0)
+    assert c.update(_m(0.01, -0.1, 5.0, 9.0)).status is Status.CONVERGED  # it stays ended
+
+
+def test_a_residual_above_the_noise_limit_is_corrected():
+    c = FovHomingController(FovHomingParams(), HFOV)
+    c.update(_m(0.0, -0.3, 0.0))
+    c.update(_m(0.0, -0.001, 0.0))
+    _settle(c, 0.0, -0.001, 0.0, noise=2e-4)  # 1 mm short: a creep forward
+    assert c.phase is Phase.DRIVE and c.corrections == 1
+    assert c.update(_m(0.0, -0.001, 0.0, c.t_next)).v > 0
 
 
 def test_at_target_and_invalid():
     c = FovHomingController(FovHomingParams(), HFOV)
-    assert c.update(_m(0.0, 0.0, 0.0)).status is Status.AT_TARGET
+    statuses = [c.update(_m(0.0, 0.0, 0.0, 0.1 * k)).status for k in range(12)]
+    assert statuses[-1] is Status.AT_TARGET and set(statuses[:-1]) == {Status.RUNNING}
     c = FovHomingController(FovHomingParams(), HFOV)
     cmd = c.update(Measurement.invalid(0.0, "frame dropped"))
     assert cmd.status is Status.HOLD and (cmd.v, cmd.w) == (0.0, 0.0)
@@ -81,6 +118,7 @@ def test_at_target_and_invalid():
     "start",
     [(0.12, -0.40, 20.0), (0.05, -0.50, 5.0), (0.25, -0.20, -10.0), (-0.25, -0.80, -30.0)],
 )
+@pytest.mark.slow
 def test_homes_in_points_mode_with_the_target_in_view(tmp_path, start):
     x, z, phi = start
     cfg = resolve_config(
@@ -92,16 +130,18 @@ def test_homes_in_points_mode_with_the_target_in_view(tmp_path, start):
     )
     s = simulate(cfg, tmp_path, figures=False)
     assert s["controller"] == "fov_homing" and s["stop_reason"] == "converged"
-    assert s["final_error"]["position_m"] <= 0.01 and s["final_error"]["heading_deg"] <= 0.5
+    # at the noise limit: well inside the old 5 mm / 0.2 deg tolerance
+    assert s["final_error"]["position_m"] <= 0.001 and s["final_error"]["heading_deg"] <= 0.15
     assert s["target_in_view"] and s["steps_without_measurement"] == 0
     log = read_log(tmp_path / "log.csv")
     v, w = np.array(log["v"], float), np.array(log["w"], float)
     robot = DiffDrive()
     wheels = np.abs([robot.wheel_speeds(a, b) for a, b in zip(v, w, strict=True)])
     assert wheels.max() <= robot.max_wheel_speed + 1e-12
-    # smooth near the goal: in the last second w does not flip sign back and forth
-    tail = w[-10:]
-    assert np.sum(np.diff(np.sign(tail[np.abs(tail) > 0.005])) != 0) <= 1
+    # no oscillation at the end: over the last 40 steps v and w change sign only a few times
+    for u in (v[-40:], w[-40:]):
+        signs = np.sign(u[np.abs(u) > 1e-6])
+        assert np.sum(np.diff(signs) != 0) <= 4
 
 
 def test_improved_is_an_alias():

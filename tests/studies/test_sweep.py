@@ -65,7 +65,10 @@ def test_local_sweep_writes_rows_summary_and_maps(tmp_path, small_tasks):
         "final_heading_deg",
         "time_s",
         "target_lost",
+        "searched",
+        "search_time_s",
     }
+    assert fh["searched"] == 0  # the default workspace starts with the target in view
     assert (tmp_path / "runs.csv").read_text().count("\n") == 13
     assert sorted(summary["maps"]) == ["map_fov_homing.png", "map_seed_homography.png"]
     assert json.loads((tmp_path / "summary.json").read_text())["sweep"]["runs"] == 12
@@ -83,3 +86,99 @@ def test_dask_cluster_gives_the_same_rows(small_tasks):
     local = execute(tasks, workers=1)
     strip = [{k: v for k, v in r.items() if k != "wall_time_s"} for r in remote]
     assert strip == [{k: v for k, v in r.items() if k != "wall_time_s"} for r in local]
+
+
+def _interrupt_after(n: int):
+    """An ``on_result`` that presses Ctrl-C once ``n`` rows have arrived."""
+    seen = []
+
+    def on_result(row):
+        seen.append(row)
+        if len(seen) == n:
+            raise KeyboardInterrupt
+
+    return on_result
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("workers", [1, 2])
+def test_an_interrupted_sweep_stops_its_workers_and_keeps_the_rows_done(small_tasks, workers):
+    import multiprocessing
+
+    from hbvs.studies.sweep import SweepInterrupted
+
+    with pytest.raises(SweepInterrupted) as err:
+        execute(small_tasks, workers=workers, on_result=_interrupt_after(2))
+    exc = err.value
+    assert isinstance(exc, KeyboardInterrupt) and exc.signum == 2
+    assert exc.planned == len(small_tasks) and 2 <= len(exc.rows) < len(small_tasks)
+    order = [(t.variant, t.x_m, t.seed) for t in small_tasks]
+    got = [order.index((r["controller"], r["x_m"], r["seed"])) for r in exc.rows]
+    assert got == sorted(got)  # in task order
+    assert multiprocessing.active_children() == []  # no worker left behind
+
+
+@pytest.mark.slow
+def test_an_interrupted_run_sweep_writes_and_summarises_what_it_did(tmp_path, small_tasks):
+    from hbvs.studies.sweep import SweepInterrupted, run_sweep
+
+    with pytest.raises(SweepInterrupted) as err:
+        run_sweep(small_tasks, tmp_path, workers=1, on_result=_interrupt_after(3))
+    assert str(tmp_path) in str(err.value) and "3 of 12 runs done" in str(err.value)
+    info = json.loads((tmp_path / "summary.json").read_text())["sweep"]
+    assert info["interrupted"] == "SIGINT" and info["runs"] == 3 and info["runs_planned"] == 12
+    assert (tmp_path / "runs.csv").read_text().count("\n") == 4
+
+
+def _quick_or_stuck(task):
+    """A stand-in run: a row at once for noise seed 0, for ever (as a run that hangs) otherwise."""
+    import time
+
+    if task.seed != 0:
+        time.sleep(3600)
+    return {"controller": task.variant, "x_m": task.x_m, "seed": task.seed}
+
+
+def test_an_interrupt_kills_workers_stuck_in_a_run(small_tasks, monkeypatch):
+    """Ctrl-C while a worker is stuck: its process is killed rather than waited for."""
+    import multiprocessing
+    import threading
+
+    import hbvs.studies.sweep_run as sweep_run
+    from hbvs.studies.sweep import SweepInterrupted
+
+    monkeypatch.setattr(sweep_run, "run_task", _quick_or_stuck)  # the forked workers see it
+    outcome = []
+
+    def sweep():
+        try:
+            execute(small_tasks, workers=2, on_result=_interrupt_after(2))
+        except SweepInterrupted as exc:
+            outcome.append(exc)
+
+    t = threading.Thread(target=sweep, daemon=True)
+    t.start()
+    t.join(timeout=60.0)
+    assert not t.is_alive(), "the sweep waited for its stuck workers"
+    assert len(outcome[0].rows) == 2
+    assert multiprocessing.active_children() == []
+
+
+def test_a_sweep_interrupted_before_any_run_still_says_so(tmp_path, small_tasks):
+    from hbvs.studies.sweep import SweepInterrupted, run_sweep
+
+    def interrupt_at_once(task):
+        raise KeyboardInterrupt
+
+    import hbvs.studies.sweep_run as sweep_run
+
+    real = sweep_run.run_task
+    sweep_run.run_task = interrupt_at_once
+    try:
+        with pytest.raises(SweepInterrupted):
+            run_sweep(small_tasks, tmp_path, workers=1)
+    finally:
+        sweep_run.run_task = real
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["sweep"]["runs"] == 0 and summary["controllers"] == {}
+    assert (tmp_path / "runs.csv").read_text().startswith("controller,")

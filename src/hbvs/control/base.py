@@ -23,11 +23,13 @@ class Status(StrEnum):
     """Already at the target at the start: nothing to do. The run ends."""
     FAILED = "failed"
     """The controller cannot go on (e.g. undefined epipoles at the start). The run ends."""
+    LOST = "lost"
+    """The target was searched for within the search budget and not found. The run ends."""
 
     @property
     def terminal(self) -> bool:
         """Whether this status ends the run."""
-        return self in (Status.CONVERGED, Status.AT_TARGET, Status.FAILED)
+        return self in (Status.CONVERGED, Status.AT_TARGET, Status.FAILED, Status.LOST)
 
 
 @dataclass(frozen=True)

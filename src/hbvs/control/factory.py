@@ -7,7 +7,9 @@ from typing import Literal
 from pydantic import Field
 
 from hbvs.control.base import Controller
+from hbvs.control.endgame import Resolution
 from hbvs.control.fov_homing import FovHomingController, FovHomingParams
+from hbvs.control.search import SearchParams, with_search
 from hbvs.control.seed import SeedController, SeedParams
 from hbvs.core.camera import Camera
 from hbvs.core.errors import ConfigError
@@ -22,6 +24,7 @@ class ControllerConfig(Params):
     )
     seed: SeedParams = SeedParams()
     fov_homing: FovHomingParams = FovHomingParams()
+    search: SearchParams = SearchParams()
 
     @property
     def resolved(self) -> str:
@@ -35,11 +38,15 @@ class ControllerConfig(Params):
         return params.wall_distance_estimate_m
 
 
-def make_controller(config: ControllerConfig, camera: Camera) -> Controller:
-    """The controller ``config.name`` names, for this camera."""
+def make_controller(
+    config: ControllerConfig, camera: Camera, resolution: Resolution | None = None
+) -> Controller:
+    """The controller ``config.name`` names, for this camera and the wheels' resolution."""
     name = config.resolved
     if name == "seed":
-        return SeedController(config.seed, camera.alpha_x)
+        seed = SeedController(config.seed, camera.alpha_x)
+        return with_search(seed, config.search, True, camera.hfov)
     if name == "fov_homing":
-        return FovHomingController(config.fov_homing, camera.hfov)
+        inner = FovHomingController(config.fov_homing, camera.hfov, resolution)
+        return with_search(inner, config.search, False, camera.hfov)
     raise ConfigError(f"unknown controller {name!r}")

@@ -15,13 +15,15 @@ the field of view):
   speed falls with the distance to go. ``phi_d`` is clamped so that the target's centre (the
   wall point on the target's optical axis) stays at least ``fov_margin_deg`` inside the field of
   view; when the target is already outside that band the robot turns in place first.
-- **reverse**: if the robot reaches the target's depth with a lateral error above
-  ``lateral_tol_m``, it backs up (steering so that the lateral error shrinks) to
-  ``max(back_m, 3 |x|)`` behind the target, room enough to correct ``x`` within the field of
-  view, and approaches again.
-- **align**: at the target position, a turn in place brings the heading to zero.
-- **done**: position and heading within tolerance for ``stop_consecutive`` steps; the stop
-  rule uses the estimated pose, which stays well defined at the goal (unlike epipoles).
+- **reverse**: if the robot reaches the target's depth with a lateral error, it backs up
+  (steering so that the lateral error shrinks) far enough behind the target to correct ``x``
+  within the field of view, and approaches again.
+- **settle**: at the target's depth the robot stands still and averages a few pose estimates;
+  the stop rule (:mod:`hbvs.control.endgame`) decides from their mean and standard error and
+  from the wheels' resolution whether any residual is worth a move: a lateral one is fixed by a
+  **shift** (turn, back up, turn back, drive in; beyond ``shift_max_m`` a reverse and a new
+  approach), a depth or heading one by a **creep** along the axis; when none is, moving can no
+  longer improve the pose and the run is **done**.
 
 ``w = k_phi * wrap(phi_d - phi)``, bounded by ``w_max``; ``v`` bounded by ``v_max``. The drive
 then scales ``(v, w)`` together to the wheel limit, keeping the curvature. Commands are
@@ -32,13 +34,16 @@ near the goal.
 from __future__ import annotations
 
 import math
+from collections import deque
 from enum import StrEnum
 from typing import Any
 
 from pydantic import Field
 
 from hbvs.control.base import Command, Status
-from hbvs.core.geometry import ScaledPose, wrap_angle
+from hbvs.control.endgame import EndgameParams, Resolution
+from hbvs.control.finishing import Endgame, Outcome
+from hbvs.core.geometry import ScaledPose, target_bearing, wrap_angle
 from hbvs.core.measurement import Measurement
 from hbvs.core.params import Params
 
@@ -48,7 +53,9 @@ class Phase(StrEnum):
 
     APPROACH = "approach"
     REVERSE = "reverse"
-    ALIGN = "align"
+    SETTLE = "settle"
+    TURN = "turn"
+    DRIVE = "drive"
     DONE = "done"
 
 
@@ -56,23 +63,37 @@ class FovHomingParams(Params):
     """Parameters of the FOV homing controller (SI units in the names)."""
 
     wall_distance_estimate_m: float = Field(
-        0.5, gt=0, description="d_hat: scales the estimated pose into metres"
+        0.5, gt=0, le=100, description="d_hat: scales the estimated pose into metres"
     )
-    v_max_m_s: float = Field(0.06, gt=0, description="largest forward or reverse speed")
-    w_max_rad_s: float = Field(1.0, gt=0, description="largest turn rate")
-    k_v: float = Field(0.6, gt=0, description="speed per metre still to go, 1/s")
-    k_phi: float = Field(2.0, gt=0, description="heading gain, 1/s")
+    v_max_m_s: float = Field(0.06, gt=0, le=10, description="largest forward or reverse speed")
+    w_max_rad_s: float = Field(1.0, gt=0, le=100, description="largest turn rate")
+    k_v: float = Field(0.6, gt=0, le=1000, description="speed per metre still to go, 1/s")
+    k_phi: float = Field(2.0, gt=0, le=1000, description="heading gain, 1/s")
+    dead_time_gain: float = Field(
+        0.35,
+        gt=0,
+        le=10,
+        description="gains are capped at this / (latency + period / 2): stable on a slow loop",
+    )
     lookahead_ratio: float = Field(
         0.5, gt=0, lt=1, description="c in L = c |z|: below 1 the heading vanishes with z"
     )
-    lookahead_min_m: float = Field(0.05, gt=0, description="L never shorter than this")
-    fov_margin_deg: float = Field(8.0, ge=0, description="keep the target this far inside it")
-    lateral_tol_m: float = Field(0.004, gt=0, description="largest lateral error accepted at z=0")
-    arrive_m: float = Field(0.002, gt=0, description="|z| below which the approach ends")
-    back_m: float = Field(0.12, gt=0, description="how far behind the target a retry starts")
-    position_tol_m: float = Field(0.005, gt=0, description="stop rule: distance to the target")
-    heading_tol_deg: float = Field(0.2, gt=0, description="stop rule: heading")
-    stop_consecutive: int = Field(3, ge=1)
+    lookahead_min_m: float = Field(0.05, gt=0, le=10, description="L never shorter than this")
+    fov_margin_deg: float = Field(
+        8.0, ge=0, le=85, description="keep the target this far inside it"
+    )
+    lateral_tol_m: float = Field(
+        0.004, gt=0, le=1, description="|x| within which the first approach ends driving straight"
+    )
+    arrive_m: float = Field(0.002, gt=0, le=1, description="|z| below which an approach ends")
+    back_m: float = Field(0.12, gt=0, le=10, description="longest reverse of a small lateral fix")
+    position_tol_m: float = Field(
+        0.005, gt=0, le=10, description="largest distance to the target the stop rule accepts"
+    )
+    heading_tol_deg: float = Field(
+        0.2, gt=0, le=180, description="largest heading error the stop rule accepts"
+    )
+    endgame: EndgameParams = EndgameParams()
 
 
 class FovHomingController:
@@ -84,41 +105,66 @@ class FovHomingController:
         Gains, limits and tolerances.
     hfov : float
         The camera's horizontal field of view, radians.
+    resolution : Resolution, optional
+        The smallest pose change the robot's wheels can make (none: a continuous drive).
     """
 
     name = "fov_homing"
     telemetry_fields = ("phase", "x_hat_m", "z_hat_m", "phi_d_deg", "target_bearing_deg")
 
-    def __init__(self, params: FovHomingParams, hfov: float) -> None:
+    def __init__(
+        self, params: FovHomingParams, hfov: float, resolution: Resolution | None = None
+    ) -> None:
         self.params = params
         self.hfov = hfov
+        self.resolution = resolution or Resolution()
         self.reset()
 
     def reset(self) -> None:
         """Start over in the approach phase."""
+        p = self.params
         self.phase = Phase.APPROACH
-        self._within = 0
         self._started = False
+        self._moved = False
         self.reversals = 0
-        self._back = self.params.back_m
+        self._back = p.back_m
+        self._fine = False
+        self._final = Command.stop(Status.CONVERGED, "")
+        self._t_prev: float | None = None
+        self._periods: deque[float] = deque(maxlen=5)
+        self._k_phi, self._k_v = p.k_phi, p.k_v
+        self._v_max, self._w_max = p.v_max_m_s, p.w_max_rad_s
+        self.pace = 1.0  # 1: full speed; below 1 the whole law runs slower (a slow loop)
+        self.endgame = Endgame(
+            p.endgame,
+            self.resolution,
+            (p.position_tol_m, math.radians(p.heading_tol_deg)),
+            p.k_phi,
+            p.w_max_rad_s,
+        )
+
+    @property
+    def corrections(self) -> int:
+        """Corrective moves made in the endgame so far."""
+        return self.endgame.corrections
 
     def summary_state(self) -> dict[str, Any]:
-        """How often the robot backed up to retry, and the phase it ended in."""
-        return {"reversals": self.reversals, "phase": self.phase.value}
+        """Retries, corrective moves, the phase it ended in and the settled estimate."""
+        state: dict[str, Any] = {
+            "reversals": self.reversals,
+            "corrections": self.corrections,
+            "phase": self.phase.value,
+        }
+        if self.endgame.settled is not None:
+            x, z, phi = self.endgame.settled.mean
+            state["settled_estimate"] = {"x_m": x, "z_m": z, "phi_deg": math.degrees(phi)}
+        return state
 
     # --- geometry -------------------------------------------------------------------------
 
     def target_bearing(self, pose: ScaledPose) -> float:
-        """Bearing (radians, positive to the right) of the target centre in the current view.
-
-        The target centre is the wall point on the target's optical axis, ``(0, 0, 1)`` in units
-        of the wall distance for a wall facing the target.
-        """
-        dx, dz = -pose.x_over_d, 1.0 - pose.z_over_d
-        c, s = math.cos(pose.phi), math.sin(pose.phi)
-        x_c = c * dx + s * dz
-        z_c = -s * dx + c * dz
-        return math.atan2(x_c, z_c)
+        """Bearing (radians, positive to the right) of the target centre in the current view."""
+        return target_bearing(pose)
 
     def heading_band(self, pose: ScaledPose) -> tuple[float, float]:
         """Headings (radians) that keep the target centre inside the field of view's margin."""
@@ -133,85 +179,131 @@ class FovHomingController:
     def update(self, measurement: Measurement) -> Command:
         """One step of the controller."""
         m = measurement
+        if self.phase is Phase.DONE:  # the run has ended: it stays ended
+            return self._final
+        self._schedule(m)
         if not m.valid or m.pose_scaled is None:
             return Command.stop(Status.HOLD, m.reason or "no pose estimate")
         p = self.params
         pose = m.pose_scaled
         d = p.wall_distance_estimate_m
         x, z, phi = pose.x_over_d * d, pose.z_over_d * d, pose.phi
-        bearing = self.target_bearing(pose)
-        lo, hi = self.heading_band(pose)
         telemetry = {
             "x_hat_m": x,
             "z_hat_m": z,
-            "target_bearing_deg": math.degrees(bearing),
+            "target_bearing_deg": math.degrees(self.target_bearing(pose)),
         }
         if not self._started:
             self._started = True
             if math.hypot(x, z) <= p.position_tol_m and abs(math.degrees(phi)) <= p.heading_tol_deg:
-                self.phase = Phase.DONE
-                return Command.stop(Status.AT_TARGET, "already at the target: nothing to do")
-        if self._stop_rule(x, z, phi):
-            self.phase = Phase.DONE
-            return Command.stop(
-                Status.CONVERGED,
-                f"within {p.position_tol_m * 1000:g} mm and {p.heading_tol_deg:g} deg of the "
-                f"target for {p.stop_consecutive} steps",
-                phase=_phase_code(self.phase),
-                **telemetry,
-            )
-        self._switch(x, z)
-        if self.phase is Phase.ALIGN:
-            phi_d, v = 0.0, 0.0
-        elif self.phase is Phase.REVERSE:
-            back = self._back
-            look = max(p.lookahead_min_m, p.lookahead_ratio * max(abs(z), back))
-            phi_d = -math.atan2(x, look)
-            v = -min(p.v_max_m_s, p.k_v * (back - abs(z)) + 0.2 * p.v_max_m_s)
-        else:
-            look = max(p.lookahead_min_m, p.lookahead_ratio * abs(z))
-            # on the axis (within the tolerance) the last stretch is driven straight: steering on
-            # millimetre noise would only dither
-            on_axis = abs(x) <= p.lateral_tol_m / 2 and abs(z) < p.lookahead_min_m
-            phi_d = 0.0 if on_axis else math.atan2(x, look)
-            v = min(p.v_max_m_s, p.k_v * max(0.0, -z))
-        if self.phase is not Phase.ALIGN:
-            phi_d = min(max(phi_d, lo), hi)
-            # target well outside the band: turn towards it before driving on
-            slack = math.radians(p.fov_margin_deg) / 2
-            if not lo - slack <= phi <= hi + slack:
-                v = 0.0
+                self.endgame.start(moving=False)
+        if self.phase is Phase.APPROACH and z > -p.arrive_m:
+            self.endgame.start(moving=self._moved)
+        elif self.phase is Phase.REVERSE and z <= -self._back:
+            self.phase = Phase.APPROACH
+        if self.endgame.active:
+            done = self._endgame(m.t, x, z, phi, telemetry)
+            if done is not None:
+                return done
+        phi_d, v = self._drive(pose, x, z, phi)
         err = float(wrap_angle(phi_d - phi))
-        if phi_d == 0.0 and abs(err) <= math.radians(p.heading_tol_deg) / 2:
+        if phi_d == 0.0 and abs(err) <= math.radians(p.heading_tol_deg) / 2 and not self._fine:
             err = 0.0  # dead band: no dithering on heading noise once aligned
-        w = max(-p.w_max_rad_s, min(p.w_max_rad_s, p.k_phi * err))
+        w = max(-self._w_max, min(self._w_max, self._k_phi * err))
+        return self._command(v, w, phi_d, telemetry)
+
+    def _schedule(self, m: Measurement) -> None:
+        """Slow the whole law down for the loop's dead time.
+
+        The dead time is the measurement's latency plus half the period seen between
+        measurements; a sampled loop with dead time ``tau`` stays well damped while
+        ``k tau`` is about a third or less (``dead_time_gain``). Every gain and speed limit is
+        scaled by one factor, so the paths keep their shape and only take longer.
+        """
+        p = self.params
+        if self._t_prev is not None and m.t > self._t_prev:
+            self._periods.append(m.t - self._t_prev)
+        self._t_prev = m.t
+        period = sorted(self._periods)[len(self._periods) // 2] if self._periods else 0.0
+        dead = max(0.0, m.latency_s) + 0.5 * period
+        fastest = max(p.k_phi, p.k_v, p.endgame.creep_gain)
+        self.pace = min(1.0, p.dead_time_gain / (dead * fastest)) if dead > 0 else 1.0
+        self._k_phi, self._k_v = self.pace * p.k_phi, self.pace * p.k_v
+        self._v_max, self._w_max = self.pace * p.v_max_m_s, self.pace * p.w_max_rad_s
+        self.endgame.k_phi, self.endgame.w_max = self._k_phi, self._w_max
+        self.endgame.pace = self.pace
+        self.endgame.period_s = period
+        # images older than a period show the robot still moving after it stopped
+        self.endgame.lag_frames = max(0, math.ceil(m.latency_s / period) - 1) if period > 0 else 0
+
+    def _command(self, v: float, w: float, phi_d: float, telemetry: dict[str, float]) -> Command:
+        self._moved = self._moved or v != 0.0 or w != 0.0
         telemetry["phi_d_deg"] = math.degrees(phi_d)
         telemetry["phase"] = _phase_code(self.phase)
         return Command(v, w, Status.RUNNING, "", telemetry)
 
-    def _switch(self, x: float, z: float) -> None:
-        p = self.params
-        if self.phase is Phase.APPROACH and z > -p.arrive_m:
-            if abs(x) <= p.lateral_tol_m:
-                self.phase = Phase.ALIGN
+    def _endgame(
+        self, t: float, x: float, z: float, phi: float, telemetry: dict[str, float]
+    ) -> Command | None:
+        """The endgame's command, or ``None`` when it hands the robot back to the approach."""
+        step = self.endgame.step(t, x, z, phi)
+        if step.outcome is Outcome.DONE:
+            self.phase = Phase.DONE
+            telemetry["phase"] = _phase_code(Phase.DONE)
+            where = self.endgame.describe()
+            n = self.corrections
+            if not self._moved and step.clean:
+                status, message = Status.AT_TARGET, f"already at the target: {where}"
+            elif step.clean:
+                status = Status.CONVERGED
+                message = f"at {self.endgame.limit} after {n} correction(s): {where}"
+            elif step.reached:
+                status, message = Status.CONVERGED, f"stopped after {n} corrections: {where}"
             else:
-                self.phase = Phase.REVERSE
-                self.reversals += 1
-                # room to correct the lateral error within the field of view
-                self._back = max(p.back_m, 3.0 * abs(x))
-        elif self.phase is Phase.REVERSE and z <= -self._back:
+                status = Status.FAILED
+                message = f"could not reach the target in {n} corrections: {where}"
+            self._final = Command.stop(status, message, **telemetry)
+            return self._final
+        self._fine = True
+        if step.outcome is Outcome.REVERSE:
+            self.phase = Phase.REVERSE
+            self.reversals += 1
+            self._back = max(step.back_m, self.params.arrive_m * 4)
+            return None
+        if step.outcome is Outcome.APPROACH:
             self.phase = Phase.APPROACH
-        elif self.phase is Phase.ALIGN and (abs(x) > 2 * p.lateral_tol_m or z < -4 * p.arrive_m):
-            self.phase = Phase.APPROACH  # pushed away (or a bad estimate): approach again
+            return None
+        self.phase = Phase(step.move.value)
+        return self._command(step.v, step.w, math.nan, telemetry)
 
-    def _stop_rule(self, x: float, z: float, phi: float) -> bool:
+    def _drive(self, pose: ScaledPose, x: float, z: float, phi: float) -> tuple[float, float]:
+        """Desired heading (radians) and speed (m/s) of the approach or the reverse."""
         p = self.params
-        ok = math.hypot(x, z) <= p.position_tol_m and abs(math.degrees(phi)) <= p.heading_tol_deg
-        ok = ok and self.phase in (Phase.ALIGN, Phase.DONE)
-        self._within = self._within + 1 if ok else 0
-        return self._within >= p.stop_consecutive
+        lmin = p.endgame.fine_lookahead_min_m if self._fine else p.lookahead_min_m
+        lateral_ok = self.endgame.tolerances()[0] if self._fine else p.lateral_tol_m
+        if self.phase is Phase.REVERSE:
+            back = self._back
+            look = max(lmin, p.lookahead_ratio * max(abs(z), back))
+            phi_d = -math.atan2(x, look)
+            v = -min(self._v_max, self._k_v * (back - abs(z)) + 0.2 * self._v_max)
+        else:
+            look = max(lmin, p.lookahead_ratio * abs(z))
+            # on the axis (within the tolerance) the last stretch is driven straight: steering on
+            # noise would only dither
+            on_axis = abs(x) <= lateral_ok / 2 and abs(z) < lmin
+            phi_d = 0.0 if on_axis else math.atan2(x, look)
+            v = min(self._v_max, self._k_v * max(0.0, -z))
+        lo, hi = self.heading_band(pose)
+        phi_d = min(max(phi_d, lo), hi)
+        # target well outside the band: turn towards it before driving on
+        slack = math.radians(p.fov_margin_deg) / 2
+        if not lo - slack <= phi <= hi + slack:
+            v = 0.0
+        return phi_d, v
 
 
 def _phase_code(phase: Phase) -> float:
-    """The phase as a number for the log: 0 approach, 1 reverse, 2 align, 3 done."""
+    """The phase as a number for the log: 0 approach, 1 reverse, 2 settle, 3 turn, 4 drive,
+    5 done.
+    """
     return float(list(Phase).index(phase))

@@ -50,28 +50,36 @@ class SeedParams(Params):
     heading or 0.5 mm of position for a 554 px focal length and a wall 0.5 m away.
     """
 
-    k13: float = Field(4.0, gt=0, description="gain on the h13 error, 1/s")
-    k33: float = Field(2.0, gt=0, description="gain on the h33 error, 1/s")
-    t1_s: float = Field(10.0, gt=0, description="end of case 2's first segment, s")
-    t2_s: float = Field(30.0, gt=0, description="time at which the references reach (0, 1), s")
+    k13: float = Field(4.0, gt=0, le=1000, description="gain on the h13 error, 1/s")
+    k33: float = Field(2.0, gt=0, le=1000, description="gain on the h33 error, 1/s")
+    t1_s: float = Field(10.0, gt=0, le=36000, description="end of case 2's first segment, s")
+    t2_s: float = Field(
+        30.0, gt=0, le=36000, description="time at which the references reach (0, 1), s"
+    )
     wall_distance_estimate_m: float = Field(
         0.5,
         gt=0,
+        le=100,
         description="estimate of the wall's distance d ahead of the target (d_pi/n_Z = -d)",
     )
     psi_rate: Literal["model", "difference"] = Field(
         "model", description="dpsi/dt: along the motion model, or a backward difference"
     )
     spike_threshold: float = Field(
-        0.15, ge=0, description="largest accepted jump of K^-1 H K per step; 0 disables"
+        0.15, ge=0, le=100, description="largest accepted jump of K^-1 H K per step; 0 disables"
     )
-    spike_max_consecutive: int = Field(3, ge=1, description="rejections in a row before accepting")
-    stop_h13_px: float = Field(0.5, gt=0, description="stop rule: tolerance on h13")
-    stop_h33: float = Field(1e-3, gt=0, description="stop rule: tolerance on h33 - 1")
-    stop_consecutive: int = Field(3, ge=1, description="stop rule: steps in a row within both")
+    spike_max_consecutive: int = Field(
+        3, ge=1, le=1000, description="rejections in a row before accepting"
+    )
+    stop_h13_px: float = Field(0.5, gt=0, le=1000, description="stop rule: tolerance on h13")
+    stop_h33: float = Field(1e-3, gt=0, le=1, description="stop rule: tolerance on h33 - 1")
+    stop_consecutive: int = Field(
+        3, ge=1, le=1000, description="stop rule: steps in a row within both"
+    )
     psi_guard_distance: float = Field(
         0.06,
         ge=0,
+        le=10,
         description="below this |p|/d psi is not trusted: h13_ref glides to 0 (0: the report)",
     )
 

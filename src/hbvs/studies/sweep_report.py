@@ -36,8 +36,15 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
             "final_heading_deg": _stats([r["final_heading_deg"] for r in rs]),
             "time_s": _stats([r["time_s"] for r in ok]),
             "target_lost": sum(bool(r["target_lost"]) for r in rs),
+            "searched": sum(_searched(r) for r in rs),
+            "search_time_s": _stats([float(r["search_time_s"]) for r in rs if _searched(r)]),
         }
     return {"controllers": out}
+
+
+def _searched(row: dict[str, Any]) -> bool:
+    """Whether a run needed to search for the target (rows of older sweeps never did)."""
+    return bool(int(row.get("searches") or 0))
 
 
 def write_rows(path: Path, rows: Sequence[dict[str, Any]]) -> None:
@@ -53,7 +60,8 @@ def table(summary: dict[str, Any]) -> str:
     """A plain-text comparison table."""
     head = (
         f"{'controller':22s} {'runs':>5s} {'success':>8s} {'pos med':>9s} {'pos p90':>9s} "
-        f"{'head med':>9s} {'head p90':>9s} {'t med':>7s} {'t p90':>7s} {'lost':>5s}"
+        f"{'head med':>9s} {'head p90':>9s} {'t med':>7s} {'t p90':>7s} {'lost':>5s} "
+        f"{'searched':>8s}"
     )
     lines = [head, "-" * len(head)]
 
@@ -64,18 +72,24 @@ def table(summary: dict[str, Any]) -> str:
         lines.append(
             f"{name:22s} {c['runs']:5d} {c['success_rate']:8.1%} "
             f"{f(c['final_position_m']['median'], 1000)} {f(c['final_position_m']['p90'], 1000)} "
-            f"{f(c['final_heading_deg']['median'])} {f(c['final_heading_deg']['p90'])} "
+            f"{f(c['final_heading_deg']['median'], digits=3)} "
+            f"{f(c['final_heading_deg']['p90'], digits=3)} "
             f"{f(c['time_s']['median'], 1, 7, 1)} {f(c['time_s']['p90'], 1, 7, 1)} "
-            f"{c['target_lost']:5d}"
+            f"{c['target_lost']:5d} {c.get('searched', 0):8d}"
         )
     lines.append("(positions in mm, headings in deg, times in s over the successful runs)")
     return "\n".join(lines)
 
 
 def convergence_maps(
-    rows: Sequence[dict[str, Any]], out_dir: Path, n_slices: int = 3
+    rows: Sequence[dict[str, Any]], out_dir: Path, n_slices: int | None = None
 ) -> list[Path]:
-    """For each controller, x-z maps per phi slice: marker by outcome, colour by final error."""
+    """For each controller, x-z maps per phi slice: marker by outcome, colour by final error.
+
+    Circles: homed with the target in view all along; squares: homed after searching for it;
+    crosses: missed the target; triangles: lost it. Headings spanning more than half a turn
+    are cut into four slices, else three.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -83,56 +97,83 @@ def convergence_maps(
 
     paths = []
     phis = np.array([r["phi_deg"] for r in rows])
-    edges = np.linspace(phis.min(), phis.max() + 1e-9, n_slices + 1)
+    full_turn = phis.max() - phis.min() > 180
+    if n_slices is None:
+        n_slices = 4 if full_turn else 3
+    if full_turn:  # quarter turns facing the target, the right wall, the back, the left wall
+        edges = np.linspace(-180.0, 180.0, n_slices + 1) + 180.0 / n_slices
+        phis = (phis - edges[0]) % 360.0 + edges[0]
+    else:
+        edges = np.linspace(phis.min(), phis.max() + 1e-9, n_slices + 1)
+
+    def phis_of(rs: Sequence[dict[str, Any]]) -> np.ndarray:
+        a = np.array([r["phi_deg"] for r in rs], dtype=float)
+        return (a - edges[0]) % 360.0 + edges[0] if full_turn else a
+
+    ok_mm = [r["final_position_m"] * 1000 for r in rows if r["success"]]
+    vmax = max(1.0, float(np.percentile(ok_mm, 98))) if ok_mm else 10.0
     for name in dict.fromkeys(r["controller"] for r in rows):
         rs = [r for r in rows if r["controller"] == name]
         fig, axes = plt.subplots(
             1, n_slices, figsize=(4.2 * n_slices, 4.4), sharey=True, squeeze=False
         )
         for i, ax in enumerate(axes[0]):
-            sel = [r for r in rs if edges[i] <= r["phi_deg"] < edges[i + 1]]
-            ok = [r for r in sel if r["success"]]
-            bad = [r for r in sel if not r["success"]]
-            if ok:
-                sc = ax.scatter(
-                    [r["x_m"] for r in ok],
-                    [r["z_m"] for r in ok],
-                    c=[min(r["final_position_m"] * 1000, 10.0) for r in ok],
-                    cmap="viridis",
-                    vmin=0,
-                    vmax=10,
-                    marker="o",
-                    s=28,
-                    label="success",
-                )
-                fig.colorbar(sc, ax=ax, label="final error (mm)")
-            for failed, marker, colour, label in (
-                (False, "x", "tab:red", "missed target"),
-                (True, "^", "tab:orange", "target lost"),
-            ):
-                pts = [r for r in bad if bool(r["target_lost"]) is failed]
-                if pts:
-                    ax.scatter(
-                        [r["x_m"] for r in pts],
-                        [r["z_m"] for r in pts],
-                        marker=marker,
-                        c=colour,
-                        s=36,
-                        label=label,
-                    )
+            sel = [r for r, a in zip(rs, phis_of(rs), strict=True) if edges[i] <= a < edges[i + 1]]
+            _draw_slice(fig, ax, sel, vmax)
             ax.plot(0, 0, "k*", ms=12)
             ax.set_title(f"{name}: phi in [{edges[i]:.0f}, {edges[i + 1]:.0f}) deg")
             ax.set_xlabel("x (m)")
             ax.grid(alpha=0.3)
             ax.set_aspect("equal", adjustable="datalim")
         axes[0][0].set_ylabel("z (m)")
-        axes[0][0].legend(loc="lower left", fontsize=8)
+        legend: dict[str, Any] = {}
+        for ax in axes[0]:
+            for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+                legend.setdefault(label, handle)
+        if legend:
+            axes[0][0].legend(legend.values(), legend.keys(), loc="lower left", fontsize=8)
         fig.tight_layout()
         path = Path(out_dir) / f"map_{name.replace(':', '_')}.png"
         fig.savefig(path, dpi=100)
         plt.close(fig)
         paths.append(path)
     return paths
+
+
+def _draw_slice(fig: Any, ax: Any, sel: Sequence[dict[str, Any]], vmax: float) -> None:
+    """One phi slice of a convergence map."""
+    bad = [r for r in sel if not r["success"]]
+    colour_bar = None
+    for searched, marker, label in ((False, "o", "homed"), (True, "s", "homed after a search")):
+        ok = [r for r in sel if r["success"] and _searched(r) is searched]
+        if ok:
+            colour_bar = ax.scatter(
+                [r["x_m"] for r in ok],
+                [r["z_m"] for r in ok],
+                c=[min(r["final_position_m"] * 1000, vmax) for r in ok],
+                cmap="viridis",
+                vmin=0,
+                vmax=vmax,
+                marker=marker,
+                s=28,
+                label=label,
+            )
+    if colour_bar is not None:
+        fig.colorbar(colour_bar, ax=ax, label="final error (mm)")
+    for failed, marker, colour, label in (
+        (False, "x", "tab:red", "missed target"),
+        (True, "^", "tab:orange", "target lost"),
+    ):
+        pts = [r for r in bad if bool(r["target_lost"]) is failed]
+        if pts:
+            ax.scatter(
+                [r["x_m"] for r in pts],
+                [r["z_m"] for r in pts],
+                marker=marker,
+                c=colour,
+                s=36,
+                label=label,
+            )
 
 
 def write_outputs(

@@ -1,0 +1,313 @@
+"""Running a sweep's tasks: in this process, a local process pool, or a Dask cluster.
+
+Stopping a sweep (Ctrl-C, SIGTERM, SIGHUP) stops its workers (pool processes are killed, Dask
+tasks cancelled) and keeps what is done: :func:`run_sweep` writes the finished runs and their
+summary (its ``sweep`` table says ``"interrupted": "SIGTERM"``, ``runs`` and ``runs_planned``)
+before it raises :class:`SweepInterrupted`. Rows reach ``runs.csv`` as runs finish, so even a
+killed sweep leaves its finished rows.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import multiprocessing
+import os
+import signal
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from hbvs.config import SimConfig
+from hbvs.core.errors import ConfigError
+from hbvs.runtime.shutdown import (
+    Signalled,
+    deferred_signals,
+    detach_worker,
+    interrupt_signal,
+    signal_name,
+)
+
+
+@dataclass(frozen=True)
+class Task:
+    """One run of a sweep."""
+
+    variant: str
+    config: dict[str, Any]
+    x_m: float
+    z_m: float
+    phi_deg: float
+    seed: int
+    needs_view: bool = True
+    """Success also needs the target's centre in view at every step (no search)."""
+
+
+ROW_FIELDS = (
+    "controller",
+    "x_m",
+    "z_m",
+    "phi_deg",
+    "seed",
+    "success",
+    "reached_target",
+    "converged",
+    "stop_reason",
+    "final_position_m",
+    "final_heading_deg",
+    "time_s",
+    "target_in_view",
+    "steps_out_of_view",
+    "target_lost",
+    "reversals",
+    "corrections",
+    "searches",
+    "search_time_s",
+    "case",
+    "wall_time_s",
+)
+
+
+def run_task(task: Task) -> dict[str, Any]:
+    """Run one task (in a worker process or on a Dask worker); return its CSV row."""
+    from hbvs.sim.run import simulate  # here, so that the module stays light to import
+
+    config = SimConfig.model_validate(task.config)
+    s = simulate(config, None, figures=False)
+    if s["stop_reason"] == "interrupted":  # in this process: the sweep stops, the run is no row
+        raise Signalled(signal.Signals[s["signal"]] if s.get("signal") else signal.SIGINT)
+    e = s["final_error"]
+    in_view = s["target_in_view"] or not task.needs_view
+    success = bool(s["reached_target"] and in_view and s["converged"])
+    return {
+        "controller": task.variant,
+        "x_m": task.x_m,
+        "z_m": task.z_m,
+        "phi_deg": task.phi_deg,
+        "seed": task.seed,
+        "success": success,
+        "reached_target": s["reached_target"],
+        "converged": s["converged"],
+        "stop_reason": s["stop_reason"],
+        "final_position_m": e["position_m"],
+        "final_heading_deg": e["heading_deg"],
+        "time_s": s["sim_time_s"],
+        "target_in_view": s["target_in_view"],
+        "steps_out_of_view": s["steps_out_of_view"],
+        "target_lost": s["stop_reason"] == "target lost" or not in_view,
+        "reversals": s["reversals"],
+        "corrections": s.get("corrections"),
+        "searches": s.get("searches", 0),
+        "search_time_s": s.get("search_time_s", 0.0),
+        "case": s["case"],
+        "wall_time_s": s["wall_time_s"],
+    }
+
+
+class SweepInterrupted(Signalled):
+    """A sweep stopped by Ctrl-C or a stop signal; its workers are stopped.
+
+    Attributes
+    ----------
+    rows : list of dict
+        The runs that finished, in task order.
+    planned : int
+        The runs the sweep was to do.
+    """
+
+    def __init__(self, signum: int, rows: list[dict[str, Any]], planned: int) -> None:
+        super().__init__(signum, f"{len(rows)} of {planned} runs done")
+        self.rows = rows
+        self.planned = planned
+
+
+def execute(
+    tasks: Sequence[Task],
+    workers: int | None = None,
+    scheduler: str | None = None,
+    on_result: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Run tasks locally in ``workers`` processes (default: all cores) or on a Dask cluster.
+
+    Results come back in task order; ``on_result`` sees each as it arrives.
+
+    Raises
+    ------
+    SweepInterrupted
+        Ctrl-C or a stop signal: the workers are stopped; it holds the rows done.
+    """
+    done: dict[int, dict[str, Any]] = {}
+
+    def keep(i: int, row: dict[str, Any]) -> None:
+        done[i] = row
+        if on_result:
+            on_result(row)
+
+    try:
+        if scheduler is not None:
+            _execute_dask(tasks, scheduler, keep)
+        elif (workers or os.cpu_count() or 1) == 1:
+            for i, t in enumerate(tasks):
+                keep(i, run_task(t))
+        else:
+            _execute_pool(tasks, workers or os.cpu_count() or 1, keep)
+    except KeyboardInterrupt as exc:
+        rows = [done[i] for i in sorted(done)]
+        raise SweepInterrupted(interrupt_signal(exc), rows, len(tasks)) from None
+    return [done[i] for i in sorted(done)]
+
+
+def _execute_pool(
+    tasks: Sequence[Task], n: int, keep: Callable[[int, dict[str, Any]], None]
+) -> None:
+    """The local process pool; on any way out but the end, its workers are killed."""
+    before = set(multiprocessing.active_children())
+    pool = ProcessPoolExecutor(max_workers=n, initializer=detach_worker)
+    try:
+        futures = {pool.submit(run_task, t): i for i, t in enumerate(tasks)}
+        for fut in as_completed(futures):
+            keep(futures[fut], fut.result())
+    except BaseException:
+        with deferred_signals():  # the workers go whole, even on a second signal
+            workers = set(multiprocessing.active_children()) - before
+            for proc in workers:
+                proc.kill()
+            pool.shutdown(wait=True, cancel_futures=True)  # the pool sees them gone
+            for proc in workers:
+                proc.join(timeout=10.0)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _check_reachable(address: str, timeout_s: float = 3.0) -> None:
+    """Fail at once, with one line, when nothing listens at a ``tcp://HOST:PORT`` address."""
+    import socket
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    try:
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        host, port = None, None
+    if parts.scheme != "tcp" or not host or not port:
+        return  # another transport (tls, ucx, inproc): let Dask judge it
+    try:
+        socket.create_connection((host, port), timeout=timeout_s).close()
+    except OSError as exc:
+        raise ConfigError(
+            f"cannot reach the Dask scheduler at {address}: {exc.strerror or exc}; "
+            "is `dask scheduler` running there?"
+        ) from None
+
+
+def _execute_dask(
+    tasks: Sequence[Task], address: str, keep: Callable[[int, dict[str, Any]], None]
+) -> None:
+    try:
+        from dask.distributed import Client
+        from dask.distributed import as_completed as dask_completed
+    except ImportError:
+        raise ConfigError("--scheduler needs Dask: pip install 'hbvs[cluster]'") from None
+    _check_reachable(address)
+    try:
+        client = Client(address, timeout="10s")
+    except (OSError, TimeoutError) as exc:
+        raise ConfigError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    futures: list[Any] = []
+    try:
+        futures = client.map(run_task, list(tasks), pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        for fut in dask_completed(futures):
+            keep(index[fut.key], fut.result())
+    except BaseException:
+        with deferred_signals():
+            client.cancel(futures)
+        raise
+    finally:
+        client.close()
+
+
+def run_sweep(
+    tasks: Sequence[Task],
+    out_dir: Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    on_result: Callable[[dict[str, Any]], None] | None = None,
+    meta: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Run the tasks and write ``runs.csv``, ``summary.json`` and the maps; returns the summary.
+
+    ``runs.csv`` gets each row as its run finishes (in finishing order), and is rewritten in
+    task order at the end.
+
+    Raises
+    ------
+    SweepInterrupted
+        Ctrl-C or a stop signal; the runs done are written and summarised first (the summary's
+        ``sweep`` table says ``interrupted``, ``runs`` and ``runs_planned``).
+    """
+    started = time.perf_counter()
+    stopped: SweepInterrupted | None = None
+    with _RowSink(Path(out_dir) / "runs.csv") as sink:
+
+        def arrived(row: dict[str, Any]) -> None:
+            sink.write(row)
+            if on_result:
+                on_result(row)
+
+        try:
+            rows = execute(tasks, workers, scheduler, arrived)
+        except SweepInterrupted as exc:
+            rows, stopped = exc.rows, exc
+    with deferred_signals():
+        info = {
+            **(meta or {}),
+            "starts": len({(t.x_m, t.z_m, t.phi_deg) for t in tasks}),
+            "runs": len(rows),
+            "runs_planned": len(tasks),
+            "interrupted": signal_name(stopped.signum) if stopped else None,
+            "workers": workers or os.cpu_count(),
+            "scheduler": scheduler,
+            "wall_time_s": time.perf_counter() - started,
+        }
+        summary = _write_outputs(Path(out_dir), rows, info)
+    if stopped is not None:
+        stopped.detail += f"; the finished runs and their summary are in {out_dir}"
+        raise stopped
+    return summary
+
+
+def _write_outputs(out_dir: Path, rows: list[dict[str, Any]], info: dict[str, Any]) -> dict:
+    """The sweep's outputs; with no finished run, the empty table and the summary only."""
+    from hbvs.studies.sweep_report import summarise, write_outputs, write_rows
+
+    if rows:
+        return write_outputs(out_dir, rows, info)
+    write_rows(out_dir / "runs.csv", rows)
+    summary = {**summarise(rows), "sweep": info, "maps": []}
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    return summary
+
+
+class _RowSink:
+    """``runs.csv`` written a row at a time, flushed, as the runs finish."""
+
+    def __init__(self, path: Path) -> None:
+        self._file = path.open("w", newline="", encoding="utf-8")
+        self._writer = csv.DictWriter(self._file, fieldnames=ROW_FIELDS)
+        self._writer.writeheader()
+        self._file.flush()
+
+    def write(self, row: dict[str, Any]) -> None:
+        self._writer.writerow({k: row.get(k) for k in ROW_FIELDS})
+        self._file.flush()
+
+    def __enter__(self) -> _RowSink:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._file.close()

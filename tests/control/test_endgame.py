@@ -1,0 +1,91 @@
+"""The stop rule at the noise limit: tolerances from the estimate's spread and the wheels."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hbvs.control.endgame import (
+    EndgameParams,
+    Resolution,
+    Settled,
+    Verdict,
+    reverse_distance,
+    shift_plan,
+    tolerances,
+    verdict,
+)
+from hbvs.core.geometry import Pose
+from hbvs.robot.unicycle import integrate_unicycle
+
+EPUCK = Resolution.of_wheels(2 * math.pi * 0.0205 / 1000, 0.053)
+
+
+def _settled(mean, std, n=12, seed=0):
+    rng = np.random.default_rng(seed)
+    return Settled.of([tuple(np.asarray(mean) + rng.normal(0, std, 3)) for _ in range(n)])
+
+
+def test_settled_mean_and_standard_error_leave_wild_estimates_out():
+    s = Settled.of([(1.0, 2.0, 0.0), (3.0, 2.0, 0.0), (2.0, 2.0, 0.0)])
+    assert s.mean == (2.0, 2.0, 0.0) and s.frames == 3
+    assert s.stderr[0] == pytest.approx(1.0 / math.sqrt(3.0)) and s.stderr[1] == 0.0
+    rng = np.random.default_rng(1)
+    poses = [tuple(rng.normal(0.0, 1e-3, 3)) for _ in range(400)]
+    calm = Settled.of(poses)
+    assert calm.stderr[0] == pytest.approx(1e-3 / 20.0, rel=0.1) and calm.frames >= 398
+    wild = Settled.of([*poses, (7.0, -9.0, 1.0)])  # a decomposition gone wrong, once
+    assert wild.frames == calm.frames and wild.mean == pytest.approx(calm.mean)
+
+
+def test_tolerance_is_confidence_times_the_standard_error_above_the_floors():
+    p = EndgameParams(confidence=3.0, position_floor_m=0.0, heading_floor_deg=0.0)
+    s = _settled((0.0, 0.0, 0.0), 1e-3, n=100)
+    tol_x, tol_z, tol_phi = tolerances(s, p, Resolution())
+    assert tol_x == pytest.approx(3 * s.stderr[0]) and tol_z == pytest.approx(3 * s.stderr[1])
+    # a quiet estimate: the wheels' half step is the limit
+    quiet = _settled((0.0, 0.0, 0.0), 1e-9)
+    tol_x, _, tol_phi = tolerances(quiet, p, EPUCK)
+    assert tol_x == pytest.approx(EPUCK.position_m / 2)
+    assert math.degrees(tol_phi) == pytest.approx(0.0696, abs=1e-3)  # half a step over the axle
+
+
+def test_e_puck_resolution():
+    assert EPUCK.position_m == pytest.approx(0.1288e-3, rel=1e-3)
+    assert math.degrees(EPUCK.heading_rad) == pytest.approx(0.139, abs=1e-3)
+
+
+@pytest.mark.parametrize(
+    ("mean", "std", "expected"),
+    [
+        ((0.0, 0.0, 0.0), 2e-4, Verdict.DONE),  # noise only
+        ((1e-4, -5e-5, 0.0), 2e-4, Verdict.DONE),  # below 3 standard errors
+        ((1e-3, 0.0, 0.0), 2e-4, Verdict.LATERAL),  # a real lateral error comes first
+        ((1e-3, 2e-3, 0.01), 2e-4, Verdict.LATERAL),
+        ((0.0, 1e-3, 0.0), 2e-4, Verdict.CREEP),
+        ((0.0, 0.0, math.radians(0.3)), 2e-4, Verdict.CREEP),  # heading off by 2 steps
+        ((0.0, 0.0, math.radians(0.05)), 1e-6, Verdict.DONE),  # under half a step: stay
+    ],
+)
+def test_verdict(mean, std, expected):
+    assert verdict(_settled(mean, std), EndgameParams(), EPUCK) is expected
+
+
+def test_a_shift_backs_up_along_the_heading_that_removes_the_lateral_error():
+    p = EndgameParams()
+    for x in (0.002, -0.0007, 0.006):
+        heading, length, back = shift_plan(x, p)
+        assert p.shift_min_m <= back <= p.shift_max_back_m
+        assert math.copysign(1.0, heading) == -math.copysign(1.0, x)
+        moved = integrate_unicycle(Pose(x, 0.0, heading), -0.01, 0.0, length / 0.01)
+        assert moved.x == pytest.approx(0.0, abs=1e-12)
+        assert moved.z == pytest.approx(-back)
+
+
+def test_reverse_distance_grows_with_the_error():
+    p = EndgameParams()
+    assert reverse_distance(0.0, p, 0.12) == p.back_min_m
+    assert reverse_distance(0.003, p, 0.12) == pytest.approx(max(p.back_min_m, 0.09))
+    assert reverse_distance(0.1, p, 0.12) == pytest.approx(0.3)  # three times the error
