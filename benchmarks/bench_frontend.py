@@ -1,10 +1,13 @@
 """Per-frame time of the vision front end against a plain OpenCV baseline in the same run.
 
 Front end: ``Estimator.estimate`` with its defaults (SIFT, ratio test, one-to-one check,
-MAGSAC++ and our DLT refit, one rectify-and-track pass, homography epipoles). Baseline:
-``hbvs.studies.bench.opencv_baseline`` (SIFT, brute-force matching, ``cv2.findHomography``). Frames:
-rendered views along a path from the report's start; both are timed on each frame in turn, and
-the medians and their ratio are reported. OpenCV keeps its default threads here (``hbvs bench``
+MAGSAC++ and our DLT refit, up to two guarded rectify-and-track passes, homography epipoles).
+Beside it, in the same run: the same front end without the rectify-and-track passes
+(``refine_passes = 0``), to show what the refinement costs, and the baseline
+``hbvs.studies.bench.opencv_baseline`` (SIFT, brute-force matching, ``cv2.findHomography``).
+Frames: rendered views along a path from the report's start; all three are timed on each frame
+in turn, and the medians and their ratios are reported, with the median time of the passes
+themselves (the ``refine`` stage timing). OpenCV keeps its default threads here (``hbvs bench``
 measures on one core).
 
 Run: ``python benchmarks/bench_frontend.py [--frames 24] [--json]``
@@ -26,18 +29,32 @@ def bench(width: int, height: int, n: int) -> dict:
     camera = Camera.from_fov(width, height, 60.0)
     target, views = frames(camera, n)
     est = Estimator(target, camera, EstimatorParams())
+    unrefined = Estimator(target, camera, EstimatorParams(refine_passes=0))
     base = opencv_baseline(target)
-    ours, theirs = [], []
+    ours, plain, theirs, refine = [], [], [], []
     for img in views:
         t0 = time.perf_counter()
-        est.estimate(img)
+        result = est.estimate(img)
         t1 = time.perf_counter()
-        base(img)
+        unrefined.estimate(img)
         t2 = time.perf_counter()
+        base(img)
+        t3 = time.perf_counter()
         ours.append(t1 - t0)
-        theirs.append(t2 - t1)
-    o, b = statistics.median(ours), statistics.median(theirs)
-    return {"frames": n, "frontend_ms": 1000 * o, "baseline_ms": 1000 * b, "ratio": o / b}
+        plain.append(t2 - t1)
+        theirs.append(t3 - t2)
+        refine.append(result.timings_s.get("refine", 0.0))
+    o, p, b = (statistics.median(v) for v in (ours, plain, theirs))
+    return {
+        "frames": n,
+        "max_passes": EstimatorParams().refine_passes,
+        "frontend_ms": 1000 * o,
+        "unrefined_ms": 1000 * p,
+        "refine_ms": 1000 * statistics.median(refine),
+        "baseline_ms": 1000 * b,
+        "ratio": o / b,
+        "refined_over_unrefined": o / p,
+    }
 
 
 def main() -> None:
@@ -51,7 +68,9 @@ def main() -> None:
         return
     for size, r in res.items():
         print(
-            f"{size}: front end {r['frontend_ms']:.1f} ms, baseline {r['baseline_ms']:.1f} ms, "
+            f"{size}: front end {r['frontend_ms']:.1f} ms (up to {r['max_passes']} passes, "
+            f"{r['refine_ms']:.1f} ms), without them {r['unrefined_ms']:.1f} ms "
+            f"(x{r['refined_over_unrefined']:.2f}), baseline {r['baseline_ms']:.1f} ms, "
             f"ratio {r['ratio']:.2f} (median of {r['frames']} frames)"
         )
 

@@ -3,7 +3,8 @@
 Reports the per-frame latency of both (median, p90; interleaved frame by frame so that load
 hits both alike), their ratio, and how far the tracked homography is from SIFT's on each frame
 (mean transfer distance of the four image corners: mean and max over the frames), and from the
-closed form of the true pose.
+closed form of the true pose; and how often the tracker matched in full (``anchors``) and
+checked its homography against the target (``checks``).
 
 Run: ``python benchmarks/bench_tracking.py [--frames 300] [--json]``
 """
@@ -71,6 +72,7 @@ def main() -> None:
         "tracking_vs_sift_px": {"mean": float(np.mean(diff)), "max": float(np.max(diff))},
         "tracking_vs_truth_px": {"mean": float(np.mean(truth)), "max": float(np.max(truth))},
         "anchors": trk.anchors,
+        "checks": trk.checks,
     }
     print(
         json.dumps(res, indent=2) if args.json else "\n".join(f"{k}: {v}" for k, v in res.items())

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hbvs.core.errors import EstimationError, InputError
-from hbvs.vision.calibrate import board_points, calibrate
+from hbvs.vision.calibrate import board_coverage, board_points, calibrate, corner_distance
 
 
 @pytest.fixture
@@ -54,3 +54,33 @@ def test_board_points_layout():
     pts = board_points((3, 2), 0.5)
     assert pts.shape == (6, 3)
     np.testing.assert_allclose(pts[:4], [[0, 0, 0], [0.5, 0, 0], [1.0, 0, 0], [0, 0.5, 0]])
+
+
+def test_repeated_views_are_dropped_and_counted(real_data, tmp_path):
+    views = sorted((real_data / "chessboard_left").glob("left*.jpg"))[:4]
+    copy = tmp_path / "copy.png"  # the same view re-encoded: corners within a fraction of a pixel
+    cv2.imwrite(str(copy), cv2.imread(str(views[1])))
+    res = calibrate([*views, views[0], copy], (9, 6), 0.025)
+    assert res.duplicates == [(str(views[0]), str(views[0])), (str(copy), str(views[1]))]
+    assert len(res.per_view_px) == 4
+
+
+def test_the_same_view_three_times_is_not_a_calibration(real_data):
+    view = sorted((real_data / "chessboard_left").glob("left*.jpg"))[0]
+    with pytest.raises(EstimationError, match="only 1 of them distinct"):
+        calibrate([view] * 3, (9, 6), 0.025)
+
+
+def test_coverage_grows_with_views_from_elsewhere(real_data):
+    views = sorted((real_data / "chessboard_left").glob("left*.jpg"))
+    few = calibrate(views[:3], (9, 6), 0.025).coverage
+    many = calibrate(views, (9, 6), 0.025).coverage
+    assert 0.05 < few < many < 1.0
+
+
+def test_board_coverage_of_known_outlines():
+    square = np.array([[0, 0], [99, 0], [99, 99], [0, 99]], float)
+    assert board_coverage([square], (200, 100)) == pytest.approx(0.5, abs=0.02)
+    shifted = square + np.array([100.0, 0.0])
+    assert board_coverage([square, shifted], (200, 100)) == pytest.approx(1.0, abs=0.02)
+    assert corner_distance(square, square[::-1] + 0.5) == pytest.approx(0.5 * np.sqrt(2))

@@ -62,6 +62,7 @@ def test_target_against_itself_has_no_epipoles(wall_estimator):
     assert math.isnan(m.e_tx) and "target position" in m.epipole_reason
 
 
+@pytest.mark.slow
 def test_tilted_wall_normal_is_learnt_from_the_frames():
     tilt = 15.0
     est = Estimator(image("wall", TARGET, tilt), CAMERA, EstimatorParams())
@@ -74,6 +75,7 @@ def test_tilted_wall_normal_is_learnt_from_the_frames():
         assert math.degrees(abs(r.measurement.psi - psi_from_pose(p))) < 0.3
 
 
+@pytest.mark.slow
 def test_straight_approach_keeps_the_prior_normal():
     # along a straight approach the spurious candidate stays steady too: the prior decides
     est = Estimator(image("wall", TARGET), CAMERA, EstimatorParams())
@@ -105,9 +107,19 @@ def test_normal_tracker_picks_the_constant_candidate():
     # one frame: the candidate nearer the prior
     assert tr.update(frame(-7)) == pytest.approx(math.tan(math.radians(-7)))
     assert tr.update(frame(-7.2)) == pytest.approx(math.tan(math.radians(-7)))  # same view: skipped
-    # two views: 2 frames agree on the true normal, 1 on a spurious one: not decisive
-    assert tr.update(frame(-3)) == pytest.approx(math.tan(math.radians(-3)))
-    assert tr.update(frame(2)) == pytest.approx(true)  # 3 against 1: decisive
+    # two views cannot be decisive: the chain nearer the prior (its median)
+    assert tr.update(frame(-3)) == pytest.approx(math.tan(math.radians(-5)))
+    assert tr.update(frame(2)) == pytest.approx(true)  # three views, one chain steady: decisive
+
+
+def test_normal_tracker_is_not_swayed_by_one_noisy_frame():
+    """A wall facing the target (prior right): a noisy late frame must not move the estimate."""
+    tr = NormalTracker(prior_ratio=0.0)
+    frames = [(0.05, -8.5), (-0.18, -7.5), (-0.18, -6.45), (-0.65, -5.42), (-0.71, -4.22)]
+    frames += [(0.5, -5.44), (0.46, -2.7), (2.64, -4.29)]  # the last: near the goal, noisy
+    for a, b in frames:
+        est = tr.update([(0.0, math.tan(math.radians(a))), (0.0, math.tan(math.radians(b)))])
+    assert abs(math.degrees(math.atan(est))) < 0.3
 
 
 def test_fundamental_is_refused_on_a_planar_scene(wall_estimator):
@@ -118,6 +130,7 @@ def test_fundamental_is_refused_on_a_planar_scene(wall_estimator):
     assert "lie on one plane" in m.epipole_reason
 
 
+@pytest.mark.slow
 def test_fundamental_on_a_scene_with_depth():
     est = Estimator(image("two planes", TARGET), CAMERA, EstimatorParams(epipoles="fundamental"))
     poses = [STARTS[0], STARTS[1], STARTS[2], Pose.from_degrees(-0.15, -0.35, -20)]
@@ -129,6 +142,7 @@ def test_fundamental_on_a_scene_with_depth():
     assert max(errors) < 1.0, errors
 
 
+@pytest.mark.slow
 def test_rig_epipoles_within_a_degree():
     params = EstimatorParams(epipoles="rig", rig=RigParams(every=1, **RIG))
     est = Estimator(image("rig", TARGET), CAMERA, params)
@@ -148,6 +162,7 @@ def test_rig_epipoles_within_a_degree():
         assert math.degrees(abs(m.psi - psi_from_pose(pose))) < 1.0
 
 
+@pytest.mark.slow
 def test_rig_is_computed_every_nth_frame_and_held_between():
     params = EstimatorParams(epipoles="rig", rig=RigParams(every=3, **RIG))
     est = Estimator(image("rig", TARGET), CAMERA, params)
@@ -157,6 +172,7 @@ def test_rig_is_computed_every_nth_frame_and_held_between():
     assert math.degrees(abs(psis[3] - psi_from_pose(STARTS[3]))) < 1.0
 
 
+@pytest.mark.slow
 def test_rig_missing_from_the_target_is_an_error():
     with pytest.raises(EstimationError, match="rig was not found"):
         Estimator(image("wall", TARGET), CAMERA, EstimatorParams(epipoles="rig"))

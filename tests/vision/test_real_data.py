@@ -11,6 +11,7 @@ from hbvs.core.imageio import read_image
 from hbvs.vision.estimator import EstimatorParams, estimate_pair
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("k", "limit_px"), [(2, 1.5), (3, 4.0)])
 @pytest.mark.parametrize(
     ("features", "refine"), [(2000, 1), (4000, 1), (4000, 0)], ids=["default", "4000", "4000-raw"]

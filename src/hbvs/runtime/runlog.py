@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import csv
+import io
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
 from hbvs.control.base import Command
+from hbvs.core.errors import InputError
 from hbvs.core.geometry import Pose
 from hbvs.core.measurement import Measurement
 
@@ -34,6 +37,7 @@ CORE_FIELDS: tuple[str, ...] = (
     "matches",
     "inliers",
     "rms_px",
+    "latency_ms",
     "v_cmd",
     "w_cmd",
     "v",
@@ -45,6 +49,14 @@ CORE_FIELDS: tuple[str, ...] = (
 
 
 def _fmt(value: object) -> str:
+    """One cell: floats to 10 significant digits (NaN empty), booleans as 0/1."""
+    kind = type(value)  # the common exact types first: a row has about fifty cells
+    if kind is float:
+        return "" if value != value else format(value, ".10g")
+    if kind is str:
+        return value
+    if kind is int:
+        return str(value)
     if isinstance(value, bool):
         return str(int(value))
     if isinstance(value, float):
@@ -96,6 +108,7 @@ class RunLog:
             row.update(x_over_d=ps.x_over_d, z_over_d=ps.z_over_d, phi_hat_deg=math.degrees(ps.phi))
         if m.matches >= 0:
             row.update(matches=m.matches, inliers=m.inliers, rms_px=m.rms_px)
+        row["latency_ms"] = 1000.0 * m.latency_s
         row.update(v_cmd=commanded[0], w_cmd=commanded[1], v=applied[0], w=applied[1])
         row.update(status=command.status.value, message=command.message or m.reason)
         row.update(command.telemetry)
@@ -118,12 +131,90 @@ class RunLog:
         self.close()
 
 
-def read_log(path: Path) -> dict[str, list[str]]:
-    """Read a run log back as columns of strings (empty string = no value)."""
-    with Path(path).open(newline="", encoding="utf-8") as f:
-        reader = csv.DictReader(f)
-        columns: dict[str, list[str]] = {name: [] for name in reader.fieldnames or ()}
+#: Columns that hold numbers (or nothing) in every log; a row where one does not is damaged.
+NUMERIC_FIELDS = tuple(name for name in CORE_FIELDS if name not in ("status", "message"))
+
+
+@dataclass(frozen=True)
+class LogRows:
+    """A run log read back: its valid rows, and the damaged ones left out.
+
+    Attributes
+    ----------
+    columns : dict[str, list[str]]
+        The valid rows, as columns of strings (empty string = no value).
+    skipped : list[tuple[int, str]]
+        ``(line, why)`` of each row left out (1-based line numbers of the file).
+    """
+
+    columns: dict[str, list[str]]
+    skipped: list[tuple[int, str]] = field(default_factory=list)
+
+
+def _damage(row: list[str], header: Sequence[str], numeric: Sequence[int]) -> str:
+    """Why a row is damaged, or ``""``."""
+    if len(row) != len(header):
+        return f"{len(row)} of {len(header)} fields"
+    if any("\ufffd" in cell for cell in row):
+        return "bytes that are not text"
+    for i in numeric:
+        cell = row[i]
+        if cell == "":
+            continue
+        try:
+            float(cell)
+        except ValueError:
+            return f"{header[i]} is {cell[:20]!r}, not a number"
+    step = row[0]
+    if not step.isdigit():
+        return f"step is {step[:20]!r}"
+    return ""
+
+
+def load_log(path: Path) -> LogRows:
+    """Read a run log, leaving out damaged rows (a row cut short by a crash or ``kill -9``,
+    bytes that are not text, a number that is not one) and saying which.
+
+    Raises
+    ------
+    InputError
+        The file is missing, unreadable, or has no header of a run log.
+    """
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"cannot read the log {path}: {exc.strerror or exc}") from None
+    text = raw.decode("utf-8", errors="replace").replace("\0", "\ufffd")
+    reader = csv.reader(io.StringIO(text, newline=""))
+    header = next(reader, [])
+    if not header or header[0] != "step":
+        raise InputError(f"{path} does not start with a run log's header (step, t_s, ...)")
+    numeric = [i for i, name in enumerate(header) if name in NUMERIC_FIELDS]
+    columns: dict[str, list[str]] = {name: [] for name in header}
+    skipped: list[tuple[int, str]] = []
+    rows = []
+    try:
         for row in reader:
-            for name in columns:
-                columns[name].append(row[name])
-    return columns
+            rows.append((reader.line_num, row))
+    except csv.Error as exc:  # an unterminated quote: the rest of the file is one cut row
+        skipped.append((reader.line_num, f"unreadable ({exc})"))
+    for k, (number, row) in enumerate(rows):
+        if not row:
+            continue
+        why = _damage(row, header, numeric)
+        if not why and k == len(rows) - 1 and not text.endswith("\n"):
+            why = "cut short (no end of line)"
+        if why:
+            skipped.append((number, why))
+            continue
+        for name, cell in zip(header, row, strict=True):
+            columns[name].append(cell)
+    return LogRows(columns, skipped)
+
+
+def read_log(path: Path) -> dict[str, list[str]]:
+    """Read a run log back as columns of strings (empty string = no value); damaged rows are
+    left out (:func:`load_log` says which).
+    """
+    return load_log(path).columns

@@ -5,12 +5,25 @@ filtered by drawing from the texture's mip level that matches the scale at the i
 so that a distant wall does not alias. A pixel shows a plane only where its ray meets the plane
 in front of the camera. Sensor effects (lens distortion, blur, exposure, noise) follow, in that
 order.
+
+The work per image is kept to what the view needs: a plane wholly in front of the camera needs
+no per-pixel test of which side of the camera a ray meets it; the first plane drawn over the
+plain background is warped straight onto it (the warp's border is the background); later planes
+are warped and blended only inside the box their outline and its filtered border can reach.
+Edges are blended by the plane's coverage (the warp of an all-255 image) over the colour
+premultiplied by it (the texture warped over a black border). Each warp is of one 8-bit channel
+(OpenCV interpolates those to within half a grey level of an exact bilinear warp). The Gaussian
+noise is drawn by inverse-CDF lookup of 16-bit uniform draws (the normal distribution's
+quantiles at 65,536 levels, tails cut at 4.3 standard deviations), and the final rounding to 8
+bits is one saturating OpenCV add (round half to even, as ``numpy.round``).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
+from statistics import NormalDist
 
 import cv2
 import numpy as np
@@ -21,6 +34,8 @@ from hbvs.sim.scene import Scene, TexturedPlane
 
 #: Nearest depth drawn, metres.
 NEAR_M = 1e-3
+#: Uniform draws per noise sample, bits (the noise takes one of ``2**NOISE_BITS`` values).
+NOISE_BITS = 16
 
 
 @dataclass(frozen=True)
@@ -41,6 +56,32 @@ class SensorEffects:
     blur_sigma: float = 0.0
     gain: float = 1.0
     offset: float = 0.0
+
+
+@functools.cache
+def _normal_quantiles() -> np.ndarray:
+    """The standard normal's quantiles at the centres of ``2**NOISE_BITS`` equal bins."""
+    n = 1 << NOISE_BITS
+    inv = NormalDist().inv_cdf
+    return np.array([inv((i + 0.5) / n) for i in range(n)], np.float32)
+
+
+@functools.lru_cache(maxsize=8)
+def _noise_table(std: float) -> np.ndarray:
+    table = _normal_quantiles() * np.float32(std)
+    table.setflags(write=False)
+    return table
+
+
+def gaussian_noise(rng: np.random.Generator, std: float, shape: tuple[int, int]) -> np.ndarray:
+    """Zero-mean Gaussian noise of ``std`` grey levels (float32, ``shape``), from ``rng``.
+
+    Each sample is the normal quantile of a 16-bit uniform draw: the same seed gives the same
+    noise, and it is four times faster than numpy's normal generator at image sizes.
+    """
+    n = int(np.prod(shape))
+    codes = np.frombuffer(rng.bytes(2 * n), dtype=np.uint16)
+    return _noise_table(float(std)).take(codes).reshape(shape)
 
 
 def texture_to_image(plane: TexturedPlane, camera: Camera, pose: Pose) -> np.ndarray:
@@ -90,43 +131,129 @@ def _mip_level(H: np.ndarray, camera: Camera, plane: TexturedPlane) -> int:
     return max(0, math.floor(math.log2(scale))) if scale > 1.0 else 0
 
 
-def _draw_plane(canvas: np.ndarray, plane: TexturedPlane, camera: Camera, pose: Pose) -> None:
-    p = np.array([pose.x, 0.0, pose.z])
-    R = rotation(pose.phi)
-    corners_cam = (R @ (plane.corners() - p).T).T
-    front = _clip_front(corners_cam, NEAR_M)
+@dataclass(frozen=True)
+class PlaneView:
+    """How one plane appears in one image.
+
+    Attributes
+    ----------
+    plane : TexturedPlane
+        The plane.
+    level : int
+        The mip level drawn.
+    H : numpy.ndarray
+        Homography from the level's texture pixels to image pixels.
+    box : tuple of int
+        ``(x0, y0, x1, y1)``: the image pixels (``x0 <= x < x1``) the plane or its one-texel
+        filtered border can reach.
+    in_front : bool
+        Whether the whole plane, border included, lies in front of the camera (then no pixel
+        can see its far side through the warp).
+    """
+
+    plane: TexturedPlane
+    level: int
+    H: np.ndarray
+    box: tuple[int, int, int, int]
+    in_front: bool
+
+
+def _to_camera(points: np.ndarray, pose: Pose) -> np.ndarray:
+    return (rotation(pose.phi) @ (points - np.array([pose.x, 0.0, pose.z])).T).T
+
+
+def _outline(points_cam: np.ndarray, camera: Camera) -> np.ndarray | None:
+    """Image outline (N x 2 pixels) of a camera-frame polygon's part in front, or ``None``."""
+    front = _clip_front(points_cam, NEAR_M)
     if len(front) < 3:
-        return
+        return None
     proj = (camera.K @ front.T).T
-    poly = proj[:, :2] / proj[:, 2:3]
-    h, w = canvas.shape
-    if (
+    return proj[:, :2] / proj[:, 2:3]
+
+
+def plane_view(plane: TexturedPlane, camera: Camera, pose: Pose) -> PlaneView | None:
+    """How ``plane`` appears from ``pose``, or ``None`` when no part of it is in view."""
+    poly = _outline(_to_camera(plane.corners(), pose), camera)
+    w, h = camera.width, camera.height
+    if poly is None or (
         poly[:, 0].max() < 0
         or poly[:, 0].min() > w - 1
         or poly[:, 1].max() < 0
         or poly[:, 1].min() > h - 1
     ):
-        return
+        return None
     H0 = texture_to_image(plane, camera, pose)
-    level = _mip_level(H0, camera, plane)
-    tex = plane.level(level)
+    level = plane.clamp_level(_mip_level(H0, camera, plane))
     f = 2.0**level
     # cv2.pyrDown centres level-L pixel i on level-0 pixel f i
-    S = np.diag([f, f, 1.0])
-    H = H0 @ S
-    h_tex, w_tex = tex.shape[:2]
-    src = np.dstack([tex, np.full((h_tex, w_tex), 255, np.uint8)])
-    warped = cv2.warpPerspective(src, H, (w, h), flags=cv2.INTER_LINEAR, borderValue=(0, 0))
-    # a pixel sees the plane in front of the camera where the third coordinate of H^-1 (u, v, 1)
-    # is positive (it is 1 / depth); elsewhere the warp would show points behind the camera
-    Hinv = np.linalg.inv(H)
-    u = np.arange(w, dtype=np.float32)
-    v = np.arange(h, dtype=np.float32)[:, None]
-    front = (Hinv[2, 0] * u + Hinv[2, 1] * v + Hinv[2, 2]) > 0
-    alpha = warped[..., 1].astype(np.float32) * (1.0 / 255.0)
-    alpha *= front
-    canvas *= 1.0 - alpha
-    canvas += alpha * warped[..., 0].astype(np.float32)
+    H = H0 @ np.diag([f, f, 1.0])
+    # the warp's bilinear filter reaches one level-L texel beyond the texture's pixel centres
+    lh, lw = plane.level(level).shape[:2]
+    grown = np.array([[-1, -1], [lw, -1], [lw, lh], [-1, lh]], float) * f
+    grown_cam = _to_camera(plane.point(grown), pose)
+    reach = _outline(grown_cam, camera)
+    if reach is None:  # cannot happen while the plane itself is in view; draw everywhere then
+        box = (0, 0, w, h)
+    else:
+        lo = np.floor(np.nan_to_num(reach.min(axis=0), nan=0.0, neginf=0.0)) - 1
+        hi = np.ceil(np.nan_to_num(reach.max(axis=0), nan=w, posinf=w)) + 2
+        box = (
+            int(np.clip(lo[0], 0, w)),
+            int(np.clip(lo[1], 0, h)),
+            int(np.clip(hi[0], 0, w)),
+            int(np.clip(hi[1], 0, h)),
+        )
+    return PlaneView(plane, level, H, box, bool(grown_cam[:, 2].min() >= NEAR_M))
+
+
+def _depth(plane: TexturedPlane, pose: Pose) -> float:
+    return float(_to_camera(plane.corners().mean(axis=0, keepdims=True), pose)[0, 2])
+
+
+def _draw_over_background(view: PlaneView, size: tuple[int, int], background: float) -> np.ndarray:
+    """The first plane over the plain background: one warp, its border the background."""
+    tex = view.plane.level(view.level)
+    out = cv2.warpPerspective(
+        tex,
+        view.H,
+        size,
+        flags=cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=background,
+    )
+    return out.astype(np.float32)
+
+
+def _blend(canvas: np.ndarray, view: PlaneView) -> None:
+    """Draw one plane over ``canvas`` (float32, in place) inside the plane's box.
+
+    The texture warped over a black border is the plane's colour premultiplied by its coverage
+    (the warp of an all-255 image): ``canvas (1 - coverage) + colour`` is the "over" operator.
+    """
+    x0, y0, x1, y1 = view.box
+    if x1 <= x0 or y1 <= y0:
+        return
+    shift = np.array([[1.0, 0.0, -x0], [0.0, 1.0, -y0], [0.0, 0.0, 1.0]])
+    H = shift @ view.H
+    size = (x1 - x0, y1 - y0)
+    warp = {"flags": cv2.INTER_LINEAR, "borderMode": cv2.BORDER_CONSTANT, "borderValue": 0}
+    colour = cv2.warpPerspective(view.plane.level(view.level), H, size, **warp)
+    cover = cv2.warpPerspective(view.plane.coverage(view.level), H, size, **warp)
+    alpha = cover.astype(np.float32) * np.float32(1.0 / 255.0)
+    paint = colour.astype(np.float32)
+    if not view.in_front:
+        # a pixel sees the plane in front of the camera where the third coordinate of
+        # H^-1 (u, v, 1) is positive (it is 1 / depth); elsewhere the warp would show points
+        # behind the camera
+        Hinv = np.linalg.inv(H)
+        u = np.arange(size[0], dtype=np.float32)
+        v = np.arange(size[1], dtype=np.float32)[:, None]
+        front = (Hinv[2, 0] * u + Hinv[2, 1] * v + Hinv[2, 2]) > 0
+        alpha *= front
+        paint *= front
+    roi = canvas[y0:y1, x0:x1]
+    roi *= 1.0 - alpha
+    roi += paint
 
 
 class Renderer:
@@ -157,18 +284,25 @@ class Renderer:
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self._distort_maps: tuple[np.ndarray, np.ndarray] | None = None
 
+    def views(self, pose: Pose) -> list[PlaneView]:
+        """The planes in view from ``pose``, far to near (the order they are drawn in)."""
+        planes = sorted(self.scene.planes, key=lambda pl: _depth(pl, pose), reverse=True)
+        return [v for v in (plane_view(pl, self.camera, pose) for pl in planes) if v is not None]
+
     def ideal(self, pose: Pose) -> np.ndarray:
         """The noise-free, distortion-free image (float32 grey levels)."""
         cam = self.camera
-        canvas = np.full((cam.height, cam.width), float(self.scene.background), np.float32)
-        p = np.array([pose.x, 0.0, pose.z])
-        R = rotation(pose.phi)
-
-        def depth(plane: TexturedPlane) -> float:
-            return float((R @ (plane.corners().mean(axis=0) - p))[2])
-
-        for plane in sorted(self.scene.planes, key=depth, reverse=True):
-            _draw_plane(canvas, plane, cam, pose)
+        background = float(self.scene.background)
+        canvas = None
+        for view in self.views(pose):
+            if canvas is None and view.in_front:
+                canvas = _draw_over_background(view, (cam.width, cam.height), background)
+                continue
+            if canvas is None:
+                canvas = np.full((cam.height, cam.width), background, np.float32)
+            _blend(canvas, view)
+        if canvas is None:
+            canvas = np.full((cam.height, cam.width), background, np.float32)
         return canvas
 
     def render(
@@ -190,9 +324,10 @@ class Renderer:
             img = cv2.GaussianBlur(img, (0, 0), fx.blur_sigma)
         if fx.gain != 1.0 or fx.offset != 0.0:
             img = img * fx.gain + fx.offset
+        # rounds half to even and saturates to 0..255, as np.clip(np.round(x), 0, 255) would
         if fx.noise_std > 0:
-            img = img + rng.normal(0.0, fx.noise_std, img.shape).astype(np.float32)
-        return np.clip(np.round(img), 0, 255).astype(np.uint8)
+            return cv2.add(img, gaussian_noise(rng, fx.noise_std, img.shape), dtype=cv2.CV_8U)
+        return cv2.add(img, 0.0, dtype=cv2.CV_8U)
 
     def _distortion_maps(self) -> tuple[np.ndarray, np.ndarray]:
         """For each pixel of the distorted image, where it lies in the ideal image."""

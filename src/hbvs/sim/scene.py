@@ -7,6 +7,7 @@ Texture pixel ``(i, j)`` (column, row; pixel centres) of a plane lies at
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -41,8 +42,16 @@ def _photo(rng: np.random.Generator, h: int, w: int) -> np.ndarray:
     return (30 + 200 * img).astype(np.uint8)
 
 
+def photo_texture(width_px: int, height_px: int, seed: int = 0) -> np.ndarray:
+    """A deterministic smooth random "photograph" (blurred noise at a few scales), 8-bit grey."""
+    return _photo(np.random.default_rng(seed), height_px, width_px)
+
+
 def newspaper_texture(width_px: int, height_px: int, seed: int = 0) -> np.ndarray:
     """A deterministic newspaper-like page: columns of text, headlines, photos, rules.
+
+    Pages are made once per process and size and seed (a sweep builds the same wall for every
+    run); each call returns its own copy.
 
     Parameters
     ----------
@@ -56,6 +65,17 @@ def newspaper_texture(width_px: int, height_px: int, seed: int = 0) -> np.ndarra
     numpy.ndarray
         8-bit grey image, ``height_px x width_px``.
     """
+    return _newspaper(int(width_px), int(height_px), int(seed)).copy()
+
+
+@functools.lru_cache(maxsize=8)
+def _newspaper(width_px: int, height_px: int, seed: int) -> np.ndarray:
+    page = _make_newspaper(width_px, height_px, seed)
+    page.setflags(write=False)
+    return page
+
+
+def _make_newspaper(width_px: int, height_px: int, seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
     page = np.full((height_px, width_px), 232, np.uint8)
     page = cv2.add(page, rng.integers(0, 12, page.shape, dtype=np.uint8))
@@ -140,6 +160,7 @@ class TexturedPlane:
     u: np.ndarray
     v: np.ndarray
     _pyramid: list[np.ndarray] = field(default_factory=list, compare=False, repr=False)
+    _coverage: dict[int, np.ndarray] = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def normal(self) -> np.ndarray:
@@ -164,6 +185,17 @@ class TexturedPlane:
         while len(self._pyramid) <= n and min(self._pyramid[-1].shape[:2]) > 8:
             self._pyramid.append(cv2.pyrDown(self._pyramid[-1]))
         return self._pyramid[min(n, len(self._pyramid) - 1)]
+
+    def clamp_level(self, n: int) -> int:
+        """The finest level at most ``n`` that exists (the pyramid stops at 8 pixels)."""
+        self.level(n)
+        return min(n, len(self._pyramid) - 1)
+
+    def coverage(self, n: int) -> np.ndarray:
+        """An all-255 image of mip level ``n``'s size: warped, it is the plane's coverage."""
+        if n not in self._coverage:
+            self._coverage[n] = np.full(self.level(n).shape[:2], 255, np.uint8)
+        return self._coverage[n]
 
 
 def wall_plane(wall: Wall, texture: np.ndarray) -> TexturedPlane:

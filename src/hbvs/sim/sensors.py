@@ -94,7 +94,7 @@ class ImageSensor:
     def measure(self, t: float) -> Measurement:
         """The measurement of the image at time ``t``."""
         if self.faults.dropped(self.rng):
-            self.last_estimate = None
+            self.last_estimate = self.last_image = None  # a dropped frame has no image
             return Measurement.invalid(t, "frame dropped")
         self.last_image = self.image(t)
         self.last_estimate = self.estimator.estimate(self.last_image, t)
@@ -154,6 +154,32 @@ class PointsSensor:
         self.target = target[seen] + rng.normal(0.0, noise_px, target[seen].shape)
         self._frame = 0
         self.last_matches: Matches | None = None
+        self.last_estimate: Estimate | None = None
+        self._distractors = np.zeros((0, 3))
+        self._false_matches = 0
+
+    def distract(self, points: np.ndarray, per_frame: int) -> None:
+        """Add textured surfaces that are not the target (a room's walls and floor).
+
+        Each frame, up to ``per_frame`` of the ``points`` (N x 3, target frame, metres) that
+        are in view become spurious matches: a random target feature paired with the
+        distractor's image position, as a ratio test lets a few through between pages of print.
+        """
+        self._distractors = np.asarray(points, dtype=float).reshape(-1, 3)
+        self._false_matches = int(per_frame)
+
+    def _spurious(self) -> tuple[np.ndarray, np.ndarray]:
+        """Spurious matches from the distractors in view: (target points, current points)."""
+        if not self._false_matches or not len(self._distractors):
+            return np.zeros((0, 2)), np.zeros((0, 2))
+        cam = self.camera
+        pix, front = project(cam, self.world.pose, self._distractors)
+        seen = np.flatnonzero(front & cam.contains(pix))
+        if not len(seen):
+            return np.zeros((0, 2)), np.zeros((0, 2))
+        pick = self.rng.choice(seen, min(self._false_matches, len(seen)), replace=False)
+        fake = self.rng.choice(len(self.target), len(pick))
+        return self.target[fake], pix[pick]
 
     def _matches(self, t: float) -> Matches:
         cam = self.camera
@@ -170,7 +196,11 @@ class PointsSensor:
         if n_out:
             idx = self.rng.choice(len(current), n_out, replace=False)
             current[idx] = self.rng.uniform([0, 0], [cam.width - 1, cam.height - 1], (n_out, 2))
-        return Matches(self.target[keep], current, np.zeros(len(current)))
+        target = self.target[keep]
+        if self._false_matches:
+            fake_t, fake_c = self._spurious()
+            target, current = np.vstack([target, fake_t]), np.vstack([current, fake_c])
+        return Matches(target, current, np.zeros(len(current)))
 
     def _rig_corners(self) -> Callable[[], np.ndarray]:
         def corners() -> np.ndarray:
@@ -187,6 +217,7 @@ class PointsSensor:
         """The measurement at the world's current pose."""
         frame = self._frame
         self._frame += 1
+        self.last_estimate = None  # nothing of this frame yet (observers must not see the last)
         if self.faults.dropped(self.rng):
             return Measurement.invalid(t, "frame dropped")
         m = self._matches(t)
@@ -197,7 +228,9 @@ class PointsSensor:
             )
         except EstimationError as exc:
             return Measurement.invalid(t, str(exc))
-        return self.interpreter.interpret(t, frame, fit.H, fit, m, self._rig_corners()).measurement
+        est = self.interpreter.interpret(t, frame, fit.H, fit, m, self._rig_corners())
+        self.last_estimate = est
+        return est.measurement
 
 
 def sample_wall_points(

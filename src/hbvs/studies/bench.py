@@ -6,9 +6,14 @@ alike; the plain OpenCV baseline (SIFT on the current frame, brute-force k-NN ma
 ratio test against the target's descriptors computed once, ``cv2.findHomography`` with RANSAC)
 is timed in the same run. OpenCV is limited to one thread. Medians and 90th percentiles.
 
+Simulation speed is of the default run from the report's start, 8 simulated seconds, per
+fidelity: ``image`` with features matched on every frame (``[vision] frontend = "features"``),
+``image_tracking`` with the default tracking front end, one after the other in the same run;
+steps per second of wall time, building the world and the first full match included.
+
 JSON keys (stable): ``latency_ms.<W>x<H>.<sift|orb|tracking|baseline>.<median|p90>``,
-``sim_steps_per_s.<model|points|image>``, ``ratios.<W>x<H>.<sift_over_tracking|
-sift_over_baseline>``, ``frames``, ``threads``.
+``sim_steps_per_s.<model|points|image|image_tracking>``, ``ratios.<W>x<H>.<sift_over_tracking|
+sift_over_baseline>``, ``ratios.image_tracking_over_image``, ``frames``, ``threads``.
 """
 
 from __future__ import annotations
@@ -31,16 +36,24 @@ from hbvs.vision.params import EstimatorParams
 from hbvs.vision.tracking import TrackingEstimator
 
 
-def frames(camera: Camera, n: int) -> tuple[np.ndarray, list[np.ndarray]]:
-    """The target and ``n`` views along a path from the report's start towards the target."""
-    wall = Wall(0.5)
-    scene = Scene((wall_plane(wall, newspaper_texture(1800, 1200, seed=0)),))
-    r = Renderer(scene, camera, SensorEffects(noise_std=2.0), np.random.default_rng(0))
-    path = [
+def _path(n: int) -> list[Pose]:
+    """``n`` poses from the report's start towards the target."""
+    return [
         Pose.from_degrees(0.12 * (1 - s), -0.40 * (1 - s), 20 * (1 - s))
         for s in np.linspace(0.0, 0.9, n)
     ]
-    return r.render(Pose(0.0, 0.0, 0.0)), [r.render(p) for p in path]
+
+
+def _renderer(camera: Camera) -> Renderer:
+    wall = Wall(0.5)
+    scene = Scene((wall_plane(wall, newspaper_texture(1800, 1200, seed=0)),))
+    return Renderer(scene, camera, SensorEffects(noise_std=2.0), np.random.default_rng(0))
+
+
+def frames(camera: Camera, n: int) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The target and ``n`` views along a path from the report's start towards the target."""
+    r = _renderer(camera)
+    return r.render(Pose(0.0, 0.0, 0.0)), [r.render(p) for p in _path(n)]
 
 
 def opencv_baseline(target: np.ndarray, nfeatures: int = 2000) -> Callable[[np.ndarray], Any]:
@@ -69,9 +82,12 @@ def _stats(values: list[float]) -> dict[str, float]:
 
 
 def latency(width: int, height: int, n: int) -> dict[str, dict[str, float]]:
-    """Per-frame latency (ms) of each front end at one resolution."""
+    """Per-frame latency (ms) of each front end at one resolution (views rendered one at a
+    time, untimed, so that memory does not grow with ``n``).
+    """
     camera = Camera.from_fov(width, height, 60.0)
-    target, views = frames(camera, n)
+    renderer = _renderer(camera)
+    target = renderer.render(Pose(0.0, 0.0, 0.0))
     runners: dict[str, Callable[[np.ndarray], Any]] = {
         "sift": Estimator(target, camera, EstimatorParams()).estimate,
         "orb": Estimator(
@@ -81,7 +97,8 @@ def latency(width: int, height: int, n: int) -> dict[str, dict[str, float]]:
         "baseline": opencv_baseline(target),
     }
     times: dict[str, list[float]] = {k: [] for k in runners}
-    for img in views:
+    for pose in _path(n):  # one view at a time: memory stays flat however many frames
+        img = renderer.render(pose)
         for name, run in runners.items():
             t0 = time.perf_counter()
             run(img)
@@ -89,17 +106,29 @@ def latency(width: int, height: int, n: int) -> dict[str, dict[str, float]]:
     return {name: _stats(ts) for name, ts in times.items()}
 
 
+#: The simulations timed: key, fidelity, front end.
+SIM_RUNS = (
+    ("model", "model", "tracking"),
+    ("points", "points", "tracking"),
+    ("image", "image", "features"),
+    ("image_tracking", "image", "tracking"),
+)
+
+
 def sim_speed(duration_s: float = 8.0) -> dict[str, float]:
-    """Simulated steps per second of a run from the report's start, per fidelity (no log)."""
+    """Simulated steps per second of a run from the report's start, per fidelity and front end
+    (no log; the world's building included).
+    """
     from hbvs.config import resolve_config
     from hbvs.sim.run import simulate
 
     out = {}
-    for fidelity in ("model", "points", "image"):
-        cfg = resolve_config(overrides={"fidelity": fidelity, "loop": {"duration_s": duration_s}})
+    for key, fidelity, frontend in SIM_RUNS:
+        over = {"fidelity": fidelity, "loop": {"duration_s": duration_s}}
+        cfg = resolve_config(overrides={**over, "vision": {"frontend": frontend}})
         t0 = time.perf_counter()
         s = simulate(cfg, None, figures=False)
-        out[fidelity] = s["iterations"] / (time.perf_counter() - t0)
+        out[key] = s["iterations"] / (time.perf_counter() - t0)
     return out
 
 
@@ -119,6 +148,7 @@ def run_bench(n_frames: int = 30, threads: int = 1) -> dict[str, Any]:
         }
         for size, r in lat.items()
     }
+    ratios["image_tracking_over_image"] = speed["image_tracking"] / speed["image"]
     return {
         "latency_ms": lat,
         "ratios": ratios,
@@ -144,6 +174,7 @@ def format_bench(res: dict[str, Any]) -> str:
     s = res["sim_steps_per_s"]
     lines.append(
         f"simulated steps/s: model {s['model']:.0f}, points {s['points']:.0f}, "
-        f"image {s['image']:.1f}"
+        f"image {s['image_tracking']:.1f} (tracking), {s['image']:.1f} (features every frame; "
+        f"tracking {res['ratios']['image_tracking_over_image']:.1f}x)"
     )
     return "\n".join(lines)

@@ -17,13 +17,20 @@ from hbvs.vision.homography import check_points, hartley_normalisation, transfer
 class FundamentalParams(Params):
     """Robust fundamental-matrix fitting and the planarity test."""
 
-    threshold_px: float = Field(1.5, gt=0, description="epipolar distance of an inlier, pixels")
-    confidence: float = Field(0.999, gt=0, lt=1)
-    max_iterations: int = Field(5000, ge=10)
-    min_parallax_px: float = Field(
-        8.0, gt=0, description="distance from the plane's homography that counts as off-plane"
+    threshold_px: float = Field(
+        1.5, gt=0, le=1000, description="epipolar distance of an inlier, pixels"
     )
-    min_off_plane: int = Field(12, ge=8, description="off-plane inliers needed for a valid F")
+    confidence: float = Field(0.999, gt=0, lt=1)
+    max_iterations: int = Field(5000, ge=10, le=1_000_000)
+    min_parallax_px: float = Field(
+        8.0,
+        gt=0,
+        le=10_000,
+        description="distance from the plane's homography that counts as off-plane",
+    )
+    min_off_plane: int = Field(
+        12, ge=8, le=100_000, description="off-plane inliers needed for a valid F"
+    )
     min_off_plane_ratio: float = Field(
         0.05, ge=0, le=1, description="off-plane share of the inliers needed for a valid F"
     )

@@ -1,7 +1,8 @@
 """The vision front end: current image (against the target) -> Measurement.
 
 Features of the target are computed once. Each current image is matched against them, a robust
-homography is fitted and refitted with our DLT, and the epipoles come from the chosen source:
+homography is fitted and refitted with our DLT, refined by guarded rectify-and-track passes
+(:mod:`hbvs.vision.refine`), and the epipoles come from the chosen source:
 
 - ``homography`` (default): the planar decomposition of ``K^-1 H K`` (no F, no rig); the wall's
   orientation is the prior ``wall_tilt_deg`` until the frames show which of the two
@@ -21,13 +22,13 @@ import numpy as np
 
 from hbvs.core.camera import Camera
 from hbvs.core.errors import EstimationError
-from hbvs.core.geometry import transfer_points
 from hbvs.core.imageio import to_grey
 from hbvs.core.measurement import Measurement
 from hbvs.vision.features import Features, Matches, TargetMatcher, detect, make_detector
-from hbvs.vision.homography import HomographyFit, fit_homography_dlt, fit_homography_robust
+from hbvs.vision.homography import HomographyFit, fit_homography_robust
 from hbvs.vision.interpret import Estimate, Interpreter, NormalTracker
 from hbvs.vision.params import EpipoleSource, EstimatorParams
+from hbvs.vision.refine import Refinement, TargetCorners, converging, refine_homography
 from hbvs.vision.rig import Rig
 
 __all__ = [
@@ -39,10 +40,20 @@ __all__ = [
     "estimate_pair",
 ]
 
-#: Tracked target corners must land this far inside the current image, pixels.
-REFINE_MARGIN_PX = 15.0
+#: OpenCV's SIFT reports keypoints this far (pixels, in x and in y) right of and below where
+#: they are in the pixel-centre convention: its first octave is the image upsampled twice, whose
+#: pixel ``i`` lies at ``i / 2 - 0.25`` of the image, and it reports ``i / 2``. The offset is the
+#: same in both images, so it cancels for a pure translation but not under a zoom ``s`` or a
+#: rotation: there the fitted homography absorbs a shift of ``(I - A) (0.25, 0.25)`` pixels
+#: (``A`` the local linear part), 0.5 px at a zoom of 2.5x.
+SIFT_OFFSET_PX = 0.25
 
-_LK_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01)
+
+def keypoint_positions(features: Features) -> np.ndarray:
+    """Keypoint positions in the pixel-centre convention (SIFT's offset removed), N x 2."""
+    if features.detector == "sift":
+        return features.points - SIFT_OFFSET_PX
+    return features.points
 
 
 class Estimator:
@@ -91,10 +102,11 @@ class Estimator:
                 f"the target image has too little texture: {len(raw)} features, need "
                 f"{params.features.min_features}; choose a textured view"
             )
-        self.target = Features(camera.undistort_points(raw.points), raw.descriptors, raw.detector)
+        self.target = Features(
+            camera.undistort_points(keypoint_positions(raw)), raw.descriptors, raw.detector
+        )
         self._matcher = TargetMatcher(self.target, params.features)
-        self._target_grey: np.ndarray | None = None
-        self._track_points: np.ndarray | None = None
+        self._corners: TargetCorners | None = None
         self.interpreter = Interpreter(camera, params, self.rig)
         self._frame = 0
 
@@ -153,7 +165,8 @@ class Estimator:
                 f"need {self.params.features.min_features}"
             )
             return Estimate(Measurement.invalid(t, msg), timings_s=timings)
-        current = Features(self.camera.undistort_points(raw.points), raw.descriptors, raw.detector)
+        points = self.camera.undistort_points(keypoint_positions(raw))
+        current = Features(points, raw.descriptors, raw.detector)
         t0 = time.perf_counter()
         matches = self._matcher.match(current)
         timings["matching"] = time.perf_counter() - t0
@@ -162,70 +175,50 @@ class Estimator:
             fit = fit_homography_robust(
                 matches.target, matches.current, self.params.homography, self.size
             )
-            H = fit.H
-            for _ in range(self.params.refine_passes):
-                H = self._refine(image, H)
         except EstimationError as exc:
             timings["fit"] = time.perf_counter() - t0
             return Estimate(Measurement.invalid(t, str(exc)), matches=matches, timings_s=timings)
+        t1 = time.perf_counter()
+        passes = self.refine(image, fit.H)
+        H = passes[-1].H if passes else fit.H
+        timings["refine"] = time.perf_counter() - t1  # a part of "fit"
         timings["fit"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         est = self.interpret(t, frame, image, H, fit, matches)
         timings["epipoles"] = time.perf_counter() - t0
         est.timings_s = timings
+        est.refinements = passes
         est.measurement = est.measurement.with_timings(**timings)
         return est
 
+    def refine(self, image: np.ndarray, H: np.ndarray) -> tuple[Refinement, ...]:
+        """Up to ``refine_passes`` guarded rectify-and-track passes from ``H``, each from the last.
+
+        See :func:`hbvs.vision.refine.refine_homography`; a pass whose refined homography the
+        held-out tracks do not favour leaves ``H`` as it was, and a further pass runs only while
+        the last one was still converging (:func:`hbvs.vision.refine.converging`).
+        """
+        if self.params.refine_passes == 0:
+            return ()
+        corners = self._target_corners()
+        current = to_grey(self.undistort_image(image))
+        passes: list[Refinement] = []
+        while len(passes) < self.params.refine_passes and (not passes or converging(passes[-1])):
+            passes.append(
+                refine_homography(corners, current, H, self.params.homography.min_inliers)
+            )
+            H = passes[-1].H
+        return tuple(passes)
+
+    def _target_corners(self) -> TargetCorners:
+        if self._corners is None:
+            grey = to_grey(self.undistort_image(self.target_image))
+            self._corners = TargetCorners(grey, self.target_mask)
+        return self._corners
+
     def track_points(self) -> np.ndarray:
         """Corners of the (undistorted) target to track, N x 2 pixels (Shi-Tomasi, found once)."""
-        if self._track_points is None:
-            self._target_grey = to_grey(self.undistort_image(self.target_image))
-            # about one corner per 770 pixels: 400 at 640x480, 100 at 320x240
-            n = int(np.clip(self.size[0] * self.size[1] / 768, 100, 400))
-            corners = cv2.goodFeaturesToTrack(
-                self._target_grey, n, 0.01, 10, mask=self.target_mask, blockSize=7
-            )
-            found = corners is not None
-            self._track_points = corners.reshape(-1, 2).astype(float) if found else np.zeros((0, 2))
-        return self._track_points
-
-    def _refine(self, image: np.ndarray, H: np.ndarray) -> np.ndarray:
-        """One rectify-and-track pass: warp the current image onto the target, then track.
-
-        The current image warped by ``H^-1`` differs from the target by a homography close to
-        the identity, where patches look alike and Lucas-Kanade positions carry no perspective
-        bias (as feature positions under strong perspective do). Corners of the target
-        (Shi-Tomasi, found once) are tracked into the warped image,
-        the residual homography is fitted robustly and ``H`` is composed with it.
-        """
-        self.track_points()
-        w, h = self.size
-        seen = (
-            transfer_points(H, self._track_points) if len(self._track_points) else np.zeros((0, 2))
-        )
-        # an open interval (margin, size - margin), unlike Camera.contains: kept as it was, since
-        # the default run's result depends on which border corners it keeps
-        m = REFINE_MARGIN_PX
-        inside = (seen[:, 0] > m) & (seen[:, 0] < w - m) & (seen[:, 1] > m) & (seen[:, 1] < h - m)
-        if inside.sum() < self.params.homography.min_inliers:
-            return H
-        current = to_grey(self.undistort_image(image))
-        warped = cv2.warpPerspective(current, np.linalg.inv(H), (w, h), flags=cv2.INTER_LINEAR)
-        p0 = self._track_points[inside].astype(np.float32).reshape(-1, 1, 2)
-        lk = {"winSize": (17, 17), "maxLevel": 2, "criteria": _LK_CRITERIA}
-        p1, st1, _ = cv2.calcOpticalFlowPyrLK(self._target_grey, warped, p0, None, **lk)
-        # the residual motion is small (under a pixel or two): no backward check is needed, the
-        # robust fit below rejects the few bad tracks
-        ok = st1.ravel() == 1
-        src, dst = p0.reshape(-1, 2)[ok].astype(float), p1.reshape(-1, 2)[ok].astype(float)
-        if len(src) < self.params.homography.min_inliers:
-            return H
-        _, mask = cv2.findHomography(src, dst, cv2.USAC_MAGSAC, 1.0)
-        if mask is None or mask.sum() < self.params.homography.min_inliers:
-            return H
-        keep = mask.ravel().astype(bool)
-        out = H @ fit_homography_dlt(src[keep], dst[keep])
-        return out / out[2, 2]
+        return self._target_corners().points
 
     def _distorted_homography(self, H: np.ndarray) -> np.ndarray:
         """A homography good enough to predict raw (distorted) rig corners from raw ones."""

@@ -22,7 +22,9 @@ class FeatureParams(Params):
     mutual: bool = Field(
         True, description="keep a pair only if each is the other's nearest neighbour"
     )
-    min_features: int = Field(20, ge=4, description="fewer features than this: an image too bland")
+    min_features: int = Field(
+        20, ge=4, le=100_000, description="fewer features than this: an image too bland"
+    )
 
 
 @dataclass(frozen=True)

@@ -97,10 +97,12 @@ class HomographyParams(Params):
     """Robust homography fitting."""
 
     method: Literal["magsac", "ransac"] = Field("magsac", description="OpenCV robust estimator")
-    threshold_px: float = Field(3.0, gt=0, description="inlier threshold, pixels")
+    threshold_px: float = Field(3.0, gt=0, le=1000, description="inlier threshold, pixels")
     confidence: float = Field(0.999, gt=0, lt=1)
-    max_iterations: int = Field(5000, ge=10)
-    min_inliers: int = Field(15, ge=4, description="fewer inliers than this: no estimate")
+    max_iterations: int = Field(5000, ge=10, le=1_000_000)
+    min_inliers: int = Field(
+        15, ge=4, le=100_000, description="fewer inliers than this: no estimate"
+    )
     min_inlier_ratio: float = Field(0.1, ge=0, le=1, description="smallest inliers / matches")
 
 

@@ -30,16 +30,19 @@ from hbvs.vision.epipolar import epipoles_from_fundamental, fit_fundamental_robu
 from hbvs.vision.features import Matches
 from hbvs.vision.homography import HomographyFit
 from hbvs.vision.params import EstimatorParams
+from hbvs.vision.refine import Refinement
 from hbvs.vision.rig import RigModel
 
 #: Scaled translation below which the homography gives no epipole (the centres nearly coincide).
 MIN_SCALED_TRANSLATION = 1e-4
 #: Scaled translation |p|/d below which a frame's candidate normals are noise.
-MIN_NORMAL_TRANSLATION = 0.05
+MIN_NORMAL_TRANSLATION = 0.1
 #: Candidate normals closer than this (radians of tilt) do not tell the true one apart.
-MIN_NORMAL_SEPARATION = math.radians(3.0)
+MIN_NORMAL_SEPARATION = math.radians(8.0)
 #: A frame whose candidates all lie this close (radians) to a remembered frame's adds nothing.
 MIN_VIEW_CHANGE = math.radians(1.0)
+#: Largest wall tilt a candidate normal may have (radians; the configuration's bound).
+MAX_TILT = math.radians(80.0)
 #: Candidates of two frames this close (radians) count as the same normal.
 CONSENSUS_TOL = math.radians(1.5)
 
@@ -49,12 +52,13 @@ class NormalTracker:
 
     Each translating frame gives two candidate normal ratios ``n_x / n_z``; the true one is the
     same in every frame, the spurious one moves with the translation (frames that repeat a
-    remembered pair are skipped). The anchor is the candidate value that the most frames have a
-    candidate close to (ties: the one they agree on most tightly), provided it has at least
-    twice the support of any rival; otherwise (a straight approach keeps the spurious normal
-    steady too) it is the latest frame's candidate nearer the prior. The estimate is the median
-    of the frames' candidates close to the anchor. With a single frame the candidate nearer the
-    prior is taken; before any frame separates its candidates, the prior itself.
+    remembered pair are skipped, frames too close to the target to tell the two apart are not
+    used). Taking from each frame the candidate nearest to a given value makes a chain; the
+    chain with the smallest robust spread is the true normal's, decisively so when there are
+    at least three frames and the other chain spreads more than twice as much (and more than
+    ``CONSENSUS_TOL``). Otherwise (a straight approach keeps the spurious normal steady too)
+    the chain nearer the prior is taken. The estimate is the chain's median; before any frame
+    separates its candidates, the prior itself.
     """
 
     def __init__(self, prior_ratio: float, memory: int = 60) -> None:
@@ -79,33 +83,42 @@ class NormalTracker:
         """Add one frame's candidates; return the current estimate of ``n_x / n_z``."""
         if len(candidates) == 2:
             a, b = (math.atan(r) for _, r in candidates)
-            if abs(a - b) >= MIN_NORMAL_SEPARATION and self._new_view(a, b):
+            plausible = max(abs(a), abs(b)) <= MAX_TILT  # walls at a grazing angle: not a view
+            if plausible and abs(a - b) >= MIN_NORMAL_SEPARATION and self._new_view(a, b):
                 self.frames.append((a, b))
         if not self.frames:
             return self.prior
         pool = np.array(self.frames)
         prior = math.atan(self.prior)
-        if len(pool) == 1:  # one frame cannot tell: the candidate nearer the prior
-            anchor = pool[0][int(np.argmin(np.abs(pool[0] - prior)))]
-        else:  # the candidate value that most frames have a candidate close to
-            values = pool.ravel()
-            dist = np.array([np.min(np.abs(pool - v), axis=1) for v in values])
-            support = np.sum(dist < CONSENSUS_TOL, axis=1)
-            spread = np.median(dist, axis=1)
-            # most support first, then the tightest agreement
-            best = int(np.lexsort((spread, -support))[0])
-            anchor = values[best]
-            rivals = np.abs(values - anchor) > 2 * CONSENSUS_TOL
-            rival_support = int(support[rivals].max()) if rivals.any() else 0
-            if support[best] < 2 * rival_support + 1:
-                # not decisive (a straight approach keeps the spurious normal steady too):
-                # the latest frame's candidate nearer the prior
-                anchor = pool[-1][int(np.argmin(np.abs(pool[-1] - prior)))]
-        # each frame votes with its candidate nearest the anchor, if close enough; the median
-        nearest = pool[np.arange(len(pool)), np.argmin(np.abs(pool - anchor), axis=1)]
-        picks = nearest[np.abs(nearest - anchor) < CONSENSUS_TOL]
-        self.estimate = math.tan(float(np.median(picks)))
+        rows = np.arange(len(pool))
+        # each candidate value anchors a chain: every frame's candidate nearest to it; the true
+        # normal's chain is the steadiest (the spurious candidate moves with the translation)
+        best: tuple[float, float, np.ndarray, np.ndarray] | None = None
+        for v in pool.ravel():
+            pick = np.argmin(np.abs(pool - v), axis=1)
+            chain, other = pool[rows, pick], pool[rows, 1 - pick]
+            key = (_robust_spread(chain), abs(float(np.median(chain)) - prior))
+            if best is None or key < best[:2]:
+                best = (*key, chain, other)
+        assert best is not None
+        chain, other = best[2], best[3]
+        decisive = len(pool) >= 3 and _robust_spread(other) > max(
+            2.0 * _robust_spread(chain), CONSENSUS_TOL
+        )
+        if not decisive and abs(np.median(other) - prior) < abs(np.median(chain) - prior):
+            # both chains steady (a straight approach) or too few frames: the prior decides
+            chain = other
+        self.estimate = math.tan(float(np.median(chain)))
         return self.estimate
+
+
+def _robust_spread(values: np.ndarray) -> float:
+    """A spread that one wild value does not inflate: 1.4826 times the median absolute
+    deviation (the standard deviation for normal noise); 0 for a single value.
+    """
+    if len(values) < 2:
+        return 0.0
+    return 1.4826 * float(np.median(np.abs(values - np.median(values))))
 
 
 @dataclass
@@ -126,6 +139,8 @@ class Estimate:
         The wall's turn (radians) the decomposition used.
     timings_s : dict of str to float
         Seconds spent per stage: features, matching, fit, epipoles.
+    refinements : tuple of Refinement
+        Each rectify-and-track pass and whether the guard kept its homography.
     """
 
     measurement: Measurement
@@ -134,6 +149,7 @@ class Estimate:
     matches: Matches | None = None
     wall_tilt: float | None = None
     timings_s: dict[str, float] = field(default_factory=dict)
+    refinements: tuple[Refinement, ...] = ()
 
     def to_dict(self, camera: Camera, calibrated: bool, source: str) -> dict[str, Any]:
         """The estimate as a JSON document (``hbvs estimate --json``).
@@ -233,8 +249,9 @@ class Interpreter:
             Hn = normalise_homography(H, cam.principal_point)
             M = euclidean_homography(H, cam.K)
             if self.params.estimate_normal:
-                # a frame tells the normals apart only with enough translation
-                rough = decompose_planar(M, self.normals.estimate)
+                # a frame tells the normals apart only with enough translation; judged with the
+                # prior, not the estimate, so that a wrong estimate cannot feed itself
+                rough = decompose_planar(M, self.normals.prior)
                 moved = math.hypot(rough.x_over_d, rough.z_over_d) >= MIN_NORMAL_TRANSLATION
                 ratio = self.normals.update(normal_candidates(M) if moved else [])
             else:

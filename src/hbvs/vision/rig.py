@@ -27,11 +27,13 @@ _SUBPIX = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 1e-3)
 class RigParams(Params):
     """The checkerboard rig."""
 
-    cols: int = Field(8, ge=3, description="inner corners along a row")
-    rows: int = Field(6, ge=3, description="inner corners along a column")
-    square_m: float = Field(0.03, gt=0, description="side of a square, metres")
-    every: int = Field(4, ge=1, description="compute the rig epipoles every N-th frame")
-    mask_margin: float = Field(1.5, ge=0, description="features masked this many squares around")
+    cols: int = Field(8, ge=3, le=100, description="inner corners along a row")
+    rows: int = Field(6, ge=3, le=100, description="inner corners along a column")
+    square_m: float = Field(0.03, gt=0, le=10, description="side of a square, metres")
+    every: int = Field(4, ge=1, le=10_000, description="compute the rig epipoles every N-th frame")
+    mask_margin: float = Field(
+        1.5, ge=0, le=100, description="features masked this many squares around"
+    )
 
     @property
     def pattern(self) -> tuple[int, int]:

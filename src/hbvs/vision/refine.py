@@ -1,0 +1,319 @@
+"""The rectify-and-track pass that refines a robust homography, and the guard that judges it.
+
+The current image is warped onto the target by ``H^-1``; there it differs from the target by a
+homography close to the identity, patches look alike and Lucas-Kanade positions carry no
+perspective bias (feature positions under strong perspective do). Shi-Tomasi corners of the
+target are tracked into the warped image, a residual homography ``R`` is fitted to three
+quarters of the tracks, and the last quarter, held out, judges it: ``H R`` replaces ``H`` only
+when it lowers a robust residual (a truncated RMS) of the held-out tracks, which neither ``H``
+(fitted to feature matches) nor ``R`` was fitted to.
+
+Only the part of the warped image that comes from inside the current image is real (the rest is
+black). A corner is tracked only when its whole Lucas-Kanade window lies in that part, measured in
+target pixels: when the current view is zoomed in, a margin counted in current pixels shrinks by
+the zoom in the target, windows straddle the black border and their tracks are pulled towards it.
+When the current image sees less than half of the target, the corners are chosen afresh inside
+the part it sees, as densely as the whole target's corners are spread over the whole image.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import cv2
+import numpy as np
+
+from hbvs.core.errors import EstimationError
+from hbvs.core.geometry import transfer_points
+from hbvs.vision.homography import degeneracy, fit_homography_dlt
+
+#: Tracked target corners must land this far inside the current image, pixels.
+REFINE_MARGIN_PX = 15.0
+#: Lucas-Kanade window (pixels) and pyramid levels above the image: the levels let a track
+#: catch up the robust fit's error under strong perspective (up to 9 px on graffiti 1->3).
+LK_WINDOW_PX = 17
+LK_LEVELS = 2
+#: Every corner's window, grown by this much (target pixels), must come from the current image.
+WINDOW_MARGIN_PX = LK_WINDOW_PX // 2 + 2
+#: Every N-th track (in the order of corner strength) is held out to judge the refinement.
+HOLD_OUT_EVERY = 4
+#: Fewer held-out tracks than this cannot judge: the input homography is kept.
+MIN_HELD_OUT = 8
+#: A further pass runs only after a pass that cut the held-out residual below this fraction of
+#: what it was: the start was then far from converged (a zoomed or turned view), and tracks
+#: measured again after the better rectification are more accurate. Near convergence the tracks'
+#: noise dominates and a further pass only redraws it.
+REPEAT_BELOW = 0.5
+#: Inlier threshold of the residual homography's robust fit, pixels.
+RESIDUAL_THRESHOLD_PX = 1.0
+#: Below this fraction of the target in view, corners are chosen afresh inside the visible part.
+SPARSE_VIEW = 0.5
+#: Shi-Tomasi settings: quality level, smallest spacing (pixels) over the whole target, block.
+CORNER_QUALITY = 0.01
+CORNER_SPACING_PX = 10.0
+CORNER_BLOCK = 7
+
+_LK_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01)
+
+
+@dataclass(frozen=True)
+class Refinement:
+    """One rectify-and-track pass and the guard's decision on it.
+
+    Attributes
+    ----------
+    H : numpy.ndarray
+        The homography after the pass (``H_cur_from_target``, ``[2][2] = 1``): the refined one if
+        accepted, else the one the pass started from.
+    accepted : bool
+        Whether the refined homography replaced the input.
+    reason : str
+        Why it was not (empty when accepted).
+    tracks : int
+        Corners tracked, held-out ones included.
+    held_out : int
+        Tracks kept out of the fit to judge it.
+    residual_before_px, residual_after_px : float
+        Robust residual (:func:`truncated_rms`) of the held-out tracks under the input and the
+        refined homography, target pixels (``nan`` where not computed).
+    """
+
+    H: np.ndarray
+    accepted: bool
+    reason: str = ""
+    tracks: int = 0
+    held_out: int = 0
+    residual_before_px: float = math.nan
+    residual_after_px: float = math.nan
+
+
+class TargetCorners:
+    """Shi-Tomasi corners of the (undistorted, grey) target, chosen for each view.
+
+    Parameters
+    ----------
+    grey : numpy.ndarray
+        The target image, 8-bit grey, undistorted.
+    mask : numpy.ndarray
+        8-bit mask of the target: corners only where it is non-zero.
+    """
+
+    def __init__(self, grey: np.ndarray, mask: np.ndarray) -> None:
+        self.grey = grey
+        self.mask = mask
+        h, w = grey.shape[:2]
+        # about one corner per 770 pixels: 400 at 640x480, 100 at 320x240
+        self.count = int(np.clip(w * h / 768, 100, 400))
+        self._points: np.ndarray | None = None
+        self._pool: np.ndarray | None = None
+
+    def _detect(self, count: int, spacing: float) -> np.ndarray:
+        found = cv2.goodFeaturesToTrack(
+            self.grey, count, CORNER_QUALITY, spacing, mask=self.mask, blockSize=CORNER_BLOCK
+        )
+        return found.reshape(-1, 2).astype(float) if found is not None else np.zeros((0, 2))
+
+    @property
+    def points(self) -> np.ndarray:
+        """The corners spread over the whole target, N x 2 pixels, strongest first (found once)."""
+        if self._points is None:
+            self._points = self._detect(self.count, CORNER_SPACING_PX)
+        return self._points
+
+    def _dense(self, keep: np.ndarray, spacing: float) -> np.ndarray:
+        """The strongest pool corner of each ``spacing``-sized cell among those ``keep`` selects."""
+        pts = self._pool[keep]
+        cells = np.floor(pts / spacing).astype(np.int64)
+        key = cells[:, 0] * (1 << 20) + cells[:, 1]
+        _, first = np.unique(key, return_index=True)  # the pool is sorted strongest first
+        return pts[np.sort(first)][: self.count]
+
+    def select(self, H: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+        """Corners whose Lucas-Kanade window the current image of ``H`` shows in full.
+
+        Parameters
+        ----------
+        H : numpy.ndarray
+            ``H_cur_from_target`` (pixels).
+        size : tuple of int
+            ``(width, height)`` of the current image.
+        """
+        fraction = visible_fraction(H, size, self.grey.shape[1::-1])
+        if fraction >= SPARSE_VIEW:
+            return self.points[trackable(self.points, H, size)]
+        if self._pool is None:
+            self._pool = self._detect(0, 3.0)  # every corner, at least 3 pixels apart
+        keep = trackable(self._pool, H, size)
+        spacing = max(3.0, CORNER_SPACING_PX * math.sqrt(fraction))
+        return self._dense(keep, spacing)
+
+
+def _homogeneous(H: np.ndarray, points: np.ndarray) -> np.ndarray:
+    return np.column_stack([points, np.ones(len(points))]) @ H.T
+
+
+def visible_fraction(H: np.ndarray, size: tuple[int, int], target_size: tuple[int, int]) -> float:
+    """Fraction of the target image's area that the current image of ``H`` shows (0 to 1).
+
+    1 when part of the current image sees beyond the plane's horizon (the outline is then not
+    a quadrilateral; the corner checks decide alone).
+    """
+    w, h = size
+    rect = np.array([[0, 0], [w - 1, 0], [w - 1, h - 1], [0, h - 1]], float)
+    q = _homogeneous(np.linalg.inv(H), rect)
+    if np.any(q[:, 2] <= 0):
+        return 1.0
+    outline = (q[:, :2] / q[:, 2:]).astype(np.float32)
+    tw, th = target_size
+    target = np.array([[0, 0], [tw - 1, 0], [tw - 1, th - 1], [0, th - 1]], np.float32)
+    area, _ = cv2.intersectConvexConvex(outline, target)
+    return float(np.clip(area / ((tw - 1) * (th - 1)), 0.0, 1.0))
+
+
+def trackable(points: np.ndarray, H: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """Which target corners (N x 2) can be tracked in the current image of ``H``.
+
+    A corner must land :data:`REFINE_MARGIN_PX` inside the current image (an open interval), and
+    the four corners of its window grown by :data:`WINDOW_MARGIN_PX` (target pixels) must land
+    inside it and in front of the camera.
+    """
+    w, h = size
+    if len(points) == 0:
+        return np.zeros(0, bool)
+    seen = transfer_points(H, points)
+    m = REFINE_MARGIN_PX
+    ok = (seen[:, 0] > m) & (seen[:, 0] < w - m) & (seen[:, 1] > m) & (seen[:, 1] < h - m)
+    r = WINDOW_MARGIN_PX
+    for dx, dy in ((-r, -r), (r, -r), (r, r), (-r, r)):
+        q = _homogeneous(H, points + np.array([dx, dy], float))
+        front = q[:, 2] > 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u, v = q[:, 0] / q[:, 2], q[:, 1] / q[:, 2]
+        ok &= front & (u >= 0) & (u <= w - 1) & (v >= 0) & (v <= h - 1)
+    return ok
+
+
+def track(target: np.ndarray, warped: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Lucas-Kanade tracks of target ``points`` into the rectified image: ``(src, dst)``."""
+    p0 = points.astype(np.float32).reshape(-1, 1, 2)
+    lk = {"winSize": (LK_WINDOW_PX, LK_WINDOW_PX), "maxLevel": LK_LEVELS, "criteria": _LK_CRITERIA}
+    p1, status, _ = cv2.calcOpticalFlowPyrLK(target, warped, p0, None, **lk)
+    ok = status.ravel() == 1
+    return p0.reshape(-1, 2)[ok].astype(float), p1.reshape(-1, 2)[ok].astype(float)
+
+
+def truncated_rms(R: np.ndarray, src: np.ndarray, dst: np.ndarray) -> float:
+    """Robust residual of ``dst ~ R src``, pixels.
+
+    The RMS of the transfer distances, each capped at :data:`RESIDUAL_THRESHOLD_PX` (the
+    truncated quadratic loss of MSAC): unlike a median it sees a small shift of every track.
+    """
+    d = np.linalg.norm(transfer_points(R, src) - dst, axis=1)
+    return float(np.sqrt(np.mean(np.minimum(d, RESIDUAL_THRESHOLD_PX) ** 2)))
+
+
+def judge_tracks(
+    src: np.ndarray, dst: np.ndarray, min_inliers: int
+) -> tuple[np.ndarray | None, Refinement]:
+    """Fit the residual homography to most tracks and judge it on the rest.
+
+    Every :data:`HOLD_OUT_EVERY`-th track is held out; ``R`` is fitted (MAGSAC++, then our DLT
+    on its inliers) to the others. ``R`` is kept when its :func:`truncated_rms` on the held-out
+    tracks is below that of the identity (the homography the tracks were measured against).
+
+    Parameters
+    ----------
+    src, dst : numpy.ndarray
+        Tracked points in the target and in the rectified image, N x 2 pixels.
+    min_inliers : int
+        Fewest inliers ``R`` needs.
+
+    Returns
+    -------
+    R : numpy.ndarray or None
+        The residual homography (``[2][2] = 1``) if kept, else ``None``.
+    evidence : Refinement
+        The decision and its numbers (its ``H`` is ``R``, or the identity).
+    """
+    n = len(src)
+    held = np.arange(n) % HOLD_OUT_EVERY == HOLD_OUT_EVERY - 1
+    k = int(held.sum())
+    fit_src, fit_dst = src[~held], dst[~held]
+    eye = np.eye(3)
+    if k < MIN_HELD_OUT or len(fit_src) < min_inliers:
+        return None, Refinement(eye, False, f"too few tracks: {n}", n, k)
+    # the residual motion is small (a pixel or two): no backward check is needed, the robust
+    # fit rejects the few bad tracks
+    _, mask = cv2.findHomography(fit_src, fit_dst, cv2.USAC_MAGSAC, RESIDUAL_THRESHOLD_PX)
+    if mask is None or mask.sum() < min_inliers:
+        return None, Refinement(eye, False, "too few tracks agree on a residual homography", n, k)
+    keep = mask.ravel().astype(bool)
+    try:
+        R = fit_homography_dlt(fit_src[keep], fit_dst[keep])
+    except EstimationError as exc:
+        return None, Refinement(eye, False, str(exc), n, k)
+    R = R / R[2, 2]
+    before = truncated_rms(eye, src[held], dst[held])
+    after = truncated_rms(R, src[held], dst[held])
+    if not after < before:
+        why = f"held-out residual {after:.3f} px is not below {before:.3f} px"
+        return None, Refinement(eye, False, why, n, k, before, after)
+    # accepted on the held-out tracks: the homography to use is fitted to all of them (the
+    # held-out quarter too), which judged it but need not be left out of it
+    _, mask_all = cv2.findHomography(src, dst, cv2.USAC_MAGSAC, RESIDUAL_THRESHOLD_PX)
+    if mask_all is not None and mask_all.sum() >= min_inliers:
+        everyone = mask_all.ravel().astype(bool)
+        try:
+            full = fit_homography_dlt(src[everyone], dst[everyone])
+            R = full / full[2, 2]
+        except EstimationError:
+            pass
+    return R, Refinement(R, True, "", n, k, before, after)
+
+
+def refine_homography(
+    corners: TargetCorners, current: np.ndarray, H: np.ndarray, min_inliers: int
+) -> Refinement:
+    """One guarded rectify-and-track pass (see the module's description).
+
+    Parameters
+    ----------
+    corners : TargetCorners
+        The target's corners (and the grey target).
+    current : numpy.ndarray
+        The current image, 8-bit grey, undistorted.
+    H : numpy.ndarray
+        ``H_cur_from_target`` to refine (pixels).
+    min_inliers : int
+        Fewest inlier tracks the residual homography needs.
+
+    Returns
+    -------
+    Refinement
+        The homography to use (``H`` itself unless the held-out tracks favour the refined one)
+        and the evidence.
+    """
+    h, w = current.shape[:2]
+    pts = corners.select(H, (w, h))
+    if len(pts) < min_inliers + MIN_HELD_OUT:
+        return Refinement(H, False, f"too few corners in view: {len(pts)}")
+    warped = cv2.warpPerspective(current, np.linalg.inv(H), (w, h), flags=cv2.INTER_LINEAR)
+    src, dst = track(corners.grey, warped, pts)
+    R, verdict = judge_tracks(src, dst, min_inliers)
+    if R is None:
+        return replace(verdict, H=H)
+    refined = H @ R
+    refined = refined / refined[2, 2]
+    if reason := degeneracy(refined, src, (w, h)):
+        return replace(verdict, H=H, accepted=False, reason=reason)
+    return replace(verdict, H=refined)
+
+
+def converging(last: Refinement) -> bool:
+    """Whether a further pass may help.
+
+    The last pass was kept and cut the held-out residual below :data:`REPEAT_BELOW` of what it
+    was.
+    """
+    return last.accepted and last.residual_after_px < REPEAT_BELOW * last.residual_before_px
