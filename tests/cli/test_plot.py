@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import pytest
+
 from hbvs.cli import main
 
 from ..support import one_line_error
 
 
+@pytest.mark.slow
 def test_plot_redraws_figures(tmp_path, capsys):
     main(["simulate", "--fidelity", "model", "--out", str(tmp_path), "--no-figures"])
     capsys.readouterr()
@@ -14,3 +17,18 @@ def test_plot_redraws_figures(tmp_path, capsys):
     assert (tmp_path / "outputs.png").is_file()
     assert main(["plot", str(tmp_path / "missing")]) == 1
     assert "no log.csv" in one_line_error(capsys)
+
+
+@pytest.mark.slow
+def test_plot_draws_a_damaged_log_and_says_which_rows_it_left_out(tmp_path, capsys):
+    main(["simulate", "--fidelity", "model", "--out", str(tmp_path), "--no-figures"])
+    capsys.readouterr()
+    log = tmp_path / "log.csv"
+    data = log.read_bytes()
+    log.write_bytes(data[: len(data) - 50])  # the last row cut, as a kill -9 can leave it
+    rows = data.count(b"\n")
+    assert main(["plot", str(tmp_path)]) == 0
+    captured = capsys.readouterr()
+    assert len(captured.out.split()) == 4 and (tmp_path / "path.png").is_file()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and f"left out 1 damaged row of log.csv (line {rows}:" in lines[0]

@@ -13,6 +13,7 @@ from hbvs.cli import EXIT_NOT_REACHED, main
 from ..support import one_line_error
 
 
+@pytest.mark.slow
 def test_simulate_default_writes_the_run_folder(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["simulate", "--fidelity", "model", "--controller", "seed", "--out", str(out)]) == 0
@@ -138,8 +139,36 @@ def test_refuses_to_overwrite_a_run(tmp_path, capsys):
     )
 
 
+@pytest.mark.slow
 def test_console_entry_point_runs():
     res = subprocess.run(
         [sys.executable, "-m", "hbvs", "--version"], capture_output=True, text=True
     )
     assert res.returncode == 0 and res.stdout.startswith("hbvs ")
+
+
+@pytest.mark.slow
+def test_overwrite_replaces_the_runs_own_files_and_keeps_the_rest(tmp_path, capsys):
+    args = ["simulate", "--fidelity", "model", "--out", str(tmp_path), "--rate", "5"]
+    assert main(args) == 0
+    (tmp_path / "notes.txt").write_text("mine")
+    (tmp_path / "summary.json").write_text("{}")  # a stale summary is replaced, not kept
+    assert main([*args, "--no-figures", "--overwrite"]) == 0
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == ["config.toml", "log.csv", "notes.txt", "summary.json"]  # old figures gone
+    assert json.loads((tmp_path / "summary.json").read_text())["rate_hz"] == 5
+
+
+def test_help_says_what_overwrite_does(capsys):
+    with pytest.raises(SystemExit):
+        main(["simulate", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "take its lock" in text and "replace the run's own files" in text
+
+
+def test_a_setup_failure_leaves_no_run_folder(tmp_path, capsys):
+    out = tmp_path / "new" / "run"
+    args = ["simulate", "--fidelity", "model", "--start", "0,0.6,0", "--out", str(out)]
+    assert main(args) == 1
+    assert "cannot see the wall" in one_line_error(capsys)
+    assert list(tmp_path.iterdir()) == []

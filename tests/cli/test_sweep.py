@@ -14,6 +14,7 @@ from ..support import one_line_error
 BASE = {"fidelity": "points", "loop": {"duration_s": 60}}
 
 
+@pytest.mark.slow
 def test_sweep_cli(tmp_path, capsys):
     code = main(
         [

@@ -69,3 +69,39 @@ def test_configuration_doc_is_current():
 
     doc = (ROOT / "docs" / "configuration.md").read_text(encoding="utf-8")
     assert doc == config_reference(), "regenerate docs/configuration.md from config_reference()"
+
+
+def _numeric_keys(model, prefix=""):
+    from pydantic import BaseModel
+
+    for name, info in model.model_fields.items():
+        ann = info.annotation
+        if isinstance(ann, type) and issubclass(ann, BaseModel):
+            yield from _numeric_keys(ann, f"{prefix}{name}.")
+        elif ann in (int, float, int | None, float | None):
+            yield f"{prefix}{name}", info
+
+
+def test_every_number_of_the_configuration_has_both_bounds():
+    from hbvs.config import SimConfig
+
+    keys = dict(_numeric_keys(SimConfig))
+    assert len(keys) > 100
+    for key, info in keys.items():
+        kinds = {
+            k
+            for meta in info.metadata
+            for k in ("gt", "ge", "lt", "le")
+            if getattr(meta, k, None) is not None
+        }
+        assert kinds & {"gt", "ge"} and kinds & {"lt", "le"}, (
+            f"{key} needs a lower and an upper bound"
+        )
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf"])
+def test_non_finite_numbers_in_a_file_name_the_key(tmp_path, value):
+    f = tmp_path / "c.toml"
+    f.write_text(f"[controller.fov_homing]\nk_v = {value}\n")
+    with pytest.raises(ConfigError, match=r"controller\.fov_homing\.k_v: Input should be a finite"):
+        resolve_config(f)

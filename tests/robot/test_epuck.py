@@ -40,13 +40,14 @@ def _eventually(cond, timeout=1.0) -> bool:
 
 
 def _stopped(sim: SimulatedEpuck) -> bool:
-    return _eventually(
-        lambda: (
-            sim.speed == (0, 0)
-            and bool(sim.received)
-            and sim.received[-1] in (b"S\r", encode_speed_binary(0, 0))
-        )
-    )
+    """The wheels stand still and the last motion request was a stop (a binary stop is
+    followed by the ``-E`` that confirms it)."""
+
+    def last_motion_is_a_stop() -> bool:
+        motion = [r for r in list(sim.received) if r[:1] in (b"S", b"D", b"\xbc")]
+        return bool(motion) and SimulatedEpuck.is_stop(motion[-1])
+
+    return _eventually(lambda: sim.speed == (0, 0) and last_motion_is_a_stop())
 
 
 def test_command_bytes_are_the_negated_letters():
@@ -103,6 +104,7 @@ def test_camera_frames_decode(sim):
         link.set_camera(mode=1, width=64, height=48)
 
 
+@pytest.mark.slow
 def test_simulated_robot_moves_by_its_wheel_speeds(sim):
     link = EpuckLink(sim.port, "ascii")
     link.set_speed(500, 500)
@@ -172,6 +174,7 @@ def test_an_exception_stops_the_robot(sim):
     assert _stopped(sim)
 
 
+@pytest.mark.slow
 def test_watchdog_stops_the_robot_when_the_camera_hangs(sim):
     """The stop must arrive while the sensor is still blocked, long before the loop ends."""
     import threading
@@ -179,7 +182,10 @@ def test_watchdog_stops_the_robot_when_the_camera_hangs(sim):
     drive = EpuckDrive(EpuckLink(sim.port, "ascii"), DiffDrive())
     sensor = _Sensor(fail_at=3, exc=InputError("frozen"), block_s=2.0)
     timing = LoopTiming(0.05, 0, 30, 1, realtime=True, watchdog_s=0.3)
-    loop = threading.Thread(target=run_loop, args=(sensor, _Controller(), drive, timing))
+    results = []
+    loop = threading.Thread(
+        target=lambda: results.append(run_loop(sensor, _Controller(), drive, timing))
+    )
     loop.start()
     try:
         assert _eventually(lambda: sim.speed != (0, 0))  # it drove first
@@ -190,6 +196,19 @@ def test_watchdog_stops_the_robot_when_the_camera_hangs(sim):
         assert b"S\r" in sim.received
     finally:
         loop.join()
+    assert results[0].stop_reason == "camera lost" and results[0].watchdog_stops == 1
+
+
+@pytest.mark.slow
+def test_a_slow_loop_sleeping_its_slot_is_not_a_hang(sim):
+    """At 2 Hz against a 0.3 s watchdog each step sleeps longer than the watchdog allows for a
+    step's work: the sleep is the loop's own, the watchdog leaves it alone."""
+    drive = EpuckDrive(EpuckLink(sim.port, "ascii"), DiffDrive())
+    timing = LoopTiming(0.5, 0, 1.6, 1, realtime=True, watchdog_s=0.3)
+    res = run_loop(_Sensor(), _Controller(), drive, timing)
+    assert res.stop_reason == "time limit" and res.iterations == 4
+    assert res.watchdog_stops == 0
+    assert sim.received.count(b"S\r") == 1  # only the final stop
 
 
 def test_port_that_vanishes_mid_run_ends_cleanly(sim):

@@ -120,3 +120,95 @@ def test_time_limit():
     res = run_loop(ScriptedSensor(), ConstantController(), FakeDrive(), LoopTiming(0.5, 0, 2.0, 1))
     assert res.stop_reason == "time limit"
     assert res.iterations == 5  # t = 0, 0.5, ..., 2.0
+
+
+class ScriptedController:
+    """Returns the given commands in turn (the last one from then on)."""
+
+    name = "scripted"
+    telemetry_fields = ()
+
+    def __init__(self, *commands):
+        self.commands = list(commands)
+
+    def reset(self):
+        pass
+
+    def update(self, m):
+        c = self.commands.pop(0) if len(self.commands) > 1 else self.commands[0]
+        if isinstance(c, BaseException):
+            raise c
+        return c
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        Command(float("nan"), 0.1),
+        Command(0.1, float("inf")),
+        Command(float("-inf"), float("nan")),
+        Command("fast", 0.0),  # type: ignore[arg-type]
+    ],
+    ids=["nan v", "inf w", "both", "not a number"],
+)
+def test_a_non_finite_command_is_refused_the_robot_stopped_and_the_run_ends(bad, tmp_path):
+    drive = FakeDrive()
+    log = RunLog(tmp_path / "log.csv")
+    res = run_loop(
+        ScriptedSensor(),
+        ScriptedController(Command(0.05, 0.1), Command(0.05, 0.1), bad),
+        drive,
+        LoopTiming(0.1, 0, 60, 1),
+        log,
+    )
+    assert res.stop_reason == "failed" and "not a finite number" in res.message
+    assert "robot was stopped" in res.message
+    assert drive.applied == [(0.05, 0.1, 0.1)] * 2  # the refused command never reached it
+    assert drive.stops == 1 and res.robot_stop == "sent"
+    rows = read_log(tmp_path / "log.csv")
+    assert rows["v_cmd"][-1] == "0" and rows["status"][-1] == "running"
+
+
+class NanLimitDrive(FakeDrive):
+    def limit(self, v, w):
+        return float("nan"), w
+
+
+def test_a_drive_whose_limit_gives_nan_never_gets_it():
+    drive = NanLimitDrive()
+    res = run_loop(ScriptedSensor(), ConstantController(), drive, LoopTiming(0.1, 0, 60, 1))
+    assert res.stop_reason == "failed" and "wheel limit" in res.message
+    assert drive.applied == [] and drive.stops == 1
+
+
+@pytest.mark.parametrize(
+    "exc",
+    [
+        OverflowError("math range error"),
+        ZeroDivisionError("division by zero"),
+        ValueError("math domain error"),
+    ],
+)
+def test_a_controller_that_cannot_compute_ends_the_run_as_failed(exc):
+    drive = FakeDrive()
+    res = run_loop(ScriptedSensor(), ScriptedController(exc), drive, LoopTiming(0.1, 0, 60, 1))
+    assert res.stop_reason == "failed" and "could not compute a command" in res.message
+    assert drive.applied == [] and drive.stops == 1
+
+
+def test_an_interrupt_mid_step_counts_the_step_it_logged(tmp_path):
+    """Ctrl-C (or a signal) during the drive's command: the logged step is counted."""
+
+    class InterruptedDrive(FakeDrive):
+        def apply(self, v, w, dt):
+            super().apply(v, w, dt)
+            if len(self.applied) == 3:
+                raise KeyboardInterrupt
+
+    log = RunLog(tmp_path / "log.csv")
+    drive = InterruptedDrive()
+    res = run_loop(ScriptedSensor(), ConstantController(), drive, LoopTiming(0.1, 0, 60, 1), log)
+    assert res.stop_reason == "interrupted" and res.signal == 2
+    assert res.message == "interrupted by SIGINT (Ctrl-C)"
+    assert res.iterations == len(read_log(tmp_path / "log.csv")["step"]) == 3
+    assert drive.stops == 1

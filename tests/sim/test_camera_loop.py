@@ -61,13 +61,22 @@ def test_points_mode_agrees_with_image_mode(image_run, tmp_path):
     two; the seed's psi-based reference turns psi noise into heading wobble of a few degrees.
     """
     s_img, out_img = image_run
+    assert s_img["reached_target"]
     s_pts = _run(tmp_path, fidelity="points")
     assert s_pts["reached_target"]
     a, b = _path(out_img), _path(tmp_path)
     n = min(len(a), len(b))
     assert np.hypot(a[:n, 1] - b[:n, 1], a[:n, 2] - b[:n, 2]).max() < 0.015
     assert np.abs(a[:n, 3] - b[:n, 3]).max() < 5.0
-    assert abs(s_pts["sim_time_s"] - s_img["sim_time_s"]) < 2.0
+    # the approaches take the same time; the endgame then lasts as long as each fidelity's noise
+    # asks (more settles where an estimate is noisier), so only the arrival times are compared
+    assert abs(_arrival(tmp_path) - _arrival(out_img)) < 2.0
+
+
+def _arrival(folder):
+    """When the approach ended: the first step standing still to settle (phase 2)."""
+    log = read_log(folder / "log.csv")
+    return next(float(t) for t, ph in zip(log["t_s"], log["phase"], strict=True) if ph == "2")
 
 
 @pytest.mark.slow
@@ -89,6 +98,7 @@ def test_losing_the_target_ends_safely_with_the_robot_still(tmp_path):
         fidelity="points",
         start={"x_m": 0.0, "z_m": -0.4, "phi_deg": 60.0},
         loop={"lost_timeout_s": 1.0},
+        controller={"search": {"enabled": False}},  # searching is tests/sim/test_room.py's
     )
     assert s["stop_reason"] == "target lost"
     assert "too few" in s["message"]
@@ -115,6 +125,7 @@ def test_rig_source_in_image_mode(tmp_path):
     assert s["case"] == 1
 
 
+@pytest.mark.slow
 def test_video_of_a_run(tmp_path):
     import imageio_ffmpeg
 

@@ -86,6 +86,7 @@ def test_one_hertz_with_the_report_gains_is_unstable():
     assert s["stop_reason"] in ("time limit", "target lost")
 
 
+@pytest.mark.slow
 def test_same_seed_same_run_and_other_seed_other_run(tmp_path):
     noise = {"homography_px": 0.5, "epipole_px": 2.0}
     a = _run(tmp_path / "a", noise=noise, random_seed=7)
@@ -130,6 +131,7 @@ def test_start_that_cannot_see_the_wall_is_refused():
         _run(start={"x_m": 0.0, "z_m": -0.4, "phi_deg": 180.0})
 
 
+@pytest.mark.slow
 def test_run_folder_contents(tmp_path):
     cfg = resolve_config(overrides={"fidelity": "model", "controller": {"name": "seed"}})
     s = simulate(cfg, tmp_path, figures=True)

@@ -1,14 +1,17 @@
 """The ``hbvs`` command: one module per subcommand, one parser, one way to fail.
 
 Errors a user can cause end in one line on stderr and a non-zero exit status, never a traceback:
-2 for a malformed command line, 1 for anything else (a bad file or value, an unusable image).
-``hbvs simulate`` and ``hbvs run`` exit 0 when the robot reached the target and 3 when the run
-ended without it.
+2 for a malformed command line, 1 for anything else (a bad file or value, an unusable image, a
+fault such as a lost camera or robot link). ``hbvs simulate`` and ``hbvs run`` exit 0 when the
+robot reached the target and 3 when the run ended without it. A command ended by SIGINT
+(Ctrl-C), SIGTERM or SIGHUP stops the robot, finishes what it writes (the log, the summary) and
+exits ``128 + N`` (130, 143, 129) after one line on stderr.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -28,6 +31,7 @@ from hbvs.cli import (
 )
 from hbvs.cli.common import EXIT_NOT_REACHED, Parser, join_negative_values
 from hbvs.core.errors import HbvsError
+from hbvs.runtime.shutdown import SignalGuard, Signalled, interrupt_signal
 
 __all__ = ["EXIT_NOT_REACHED", "build_parser", "main"]
 
@@ -61,15 +65,39 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _say(line: str) -> None:
+    """One line on stderr; after a hang-up (no terminal left) the output goes to /dev/null."""
+    try:
+        print(line, file=sys.stderr, flush=True)
+    except OSError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        for fd in (1, 2):
+            os.dup2(devnull, fd)
+        os.close(devnull)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``hbvs`` command; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
-    try:
-        return int(args.func(args))
-    except HbvsError as exc:
-        print(f"hbvs {args.command}: error: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print(f"hbvs {args.command}: interrupted", file=sys.stderr)
-        return 130
+    name = f"hbvs {args.command}"
+    with SignalGuard() as guard:
+        try:
+            code = int(args.func(args))
+        except HbvsError as exc:
+            _say(f"{name}: error: {exc}")
+            return 1 if guard.received is None else 128 + guard.received
+        except KeyboardInterrupt as exc:
+            if not isinstance(exc, Signalled):
+                exc = Signalled(guard.received or interrupt_signal(exc))
+            _say(f"{name}: {exc}")
+            return exc.exit_status
+        except OSError:
+            if guard.received is None:
+                raise
+            _say(f"{name}: {Signalled(guard.received)}")  # the terminal went with a SIGHUP
+            return 128 + guard.received
+    if guard.received is not None:  # the command finished its run after the signal
+        _say(f"{name}: {Signalled(guard.received)}")
+        return 128 + guard.received
+    return code

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 from typing import Any
 
-from hbvs.cli.common import positive
+from hbvs.cli.common import path_arg, positive
+
+#: Most inner corners along a side of the board.
+MAX_BOARD_CORNERS = 100
 
 
 def parse_board(text: str) -> tuple[int, int]:
@@ -17,9 +19,10 @@ def parse_board(text: str) -> tuple[int, int]:
         cols, rows = (int(p) for p in parts)
     except ValueError:
         cols = rows = 0
-    if len(parts) != 2 or cols < 2 or rows < 2:
+    if len(parts) != 2 or not (2 <= cols <= MAX_BOARD_CORNERS and 2 <= rows <= MAX_BOARD_CORNERS):
         raise argparse.ArgumentTypeError(
-            f"--board needs inner corners as COLSxROWS, e.g. 9x6, got {text!r}"
+            f"--board needs inner corners as COLSxROWS, each 2 to {MAX_BOARD_CORNERS}, e.g. 9x6, "
+            f"got {text!r:.40}"
         )
     return cols, rows
 
@@ -29,9 +32,12 @@ def add_parser(sub: Any) -> None:
     cal = sub.add_parser(
         "calibrate",
         help="calibrate a camera from chessboard views",
-        description="Intrinsic calibration (OpenCV calibrateCamera) from views of a chessboard.",
+        description="Intrinsic calibration (OpenCV calibrateCamera) from views of a chessboard. "
+        "Views that repeat another one (corners within 0.4% of the image diagonal) are dropped "
+        "and counted; at least 3 distinct views are needed (10 to 20 are better). The output "
+        "says how much of the image the boards covered.",
     )
-    cal.add_argument("images", type=Path, nargs="+", help="views of the board")
+    cal.add_argument("images", type=path_arg, nargs="+", help="views of the board")
     cal.add_argument(
         "--board",
         type=parse_board,
@@ -40,9 +46,18 @@ def add_parser(sub: Any) -> None:
         help="inner corners, e.g. 9x6",
     )
     cal.add_argument(
-        "--square", type=positive(float), required=True, metavar="M", help="square side, metres"
+        "--square",
+        type=positive(float, most=10.0),
+        required=True,
+        metavar="M",
+        help="square side, metres",
     )
-    cal.add_argument("--out", type=Path, required=True, help="calibration file to write")
+    cal.add_argument(
+        "--out",
+        type=path_arg,
+        required=True,
+        help="calibration file to write (.yaml, .yml or .json; never one of the views)",
+    )
     cal.add_argument("--format", choices=["opencv", "ros"], default="opencv")
     cal.add_argument("--fix-aspect", action="store_true", help="keep fx / fy = 1")
     cal.add_argument("--json", action="store_true", help="print JSON")
@@ -52,8 +67,11 @@ def add_parser(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """``hbvs calibrate``."""
     from hbvs.core.camera_files import save_camera
+    from hbvs.runtime.outputs import CALIBRATION_OUT_SUFFIXES, output_file
     from hbvs.vision.calibrate import calibrate
 
+    suffixes = CALIBRATION_OUT_SUFFIXES[args.format]
+    output_file(args.out, "--out", suffixes, inputs=args.images)  # before any work
     result = calibrate(args.images, args.board, args.square, fix_aspect=args.fix_aspect)
     save_camera(result.camera, args.out, args.format, {"avg_reprojection_error": result.rms_px})
     cam = result.camera
@@ -68,13 +86,21 @@ def run(args: argparse.Namespace) -> int:
         "image_size": [cam.width, cam.height],
         "per_view_px": result.per_view_px,
         "board_not_found": result.not_found,
+        "duplicates": [{"view": v, "repeats": same} for v, same in result.duplicates],
+        "coverage": result.coverage,
     }
     if args.json:
         print(json.dumps(doc, indent=2))
         return 0
-    print(f"views used {len(result.per_view_px)}, board not found in {len(result.not_found)}")
+    print(
+        f"views used {len(result.per_view_px)}, board not found in {len(result.not_found)}, "
+        f"repeats dropped {len(result.duplicates)}"
+    )
     for name in result.not_found:
         print(f"  not found: {name}")
+    for name, same in result.duplicates:
+        print(f"  repeats {same}: {name}")
+    print(f"the boards covered {result.coverage:.0%} of the image")
     print(f"RMS reprojection error {result.rms_px:.3f} px")
     for name, err in result.per_view_px.items():
         print(f"  {err:6.3f} px  {name}")

@@ -6,16 +6,22 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from hbvs.cli.common import non_negative, positive
+from hbvs.cli.common import non_negative, path_arg, positive
 
 
 def add_parser(sub: Any) -> None:
     """Register ``capture-target`` and its options."""
     ct = sub.add_parser("capture-target", help="grab a target image from the camera")
-    ct.add_argument("--camera", required=True, help="device index, file, URL, pipeline or folder")
-    ct.add_argument("--out", type=Path, required=True)
-    ct.add_argument("--min-features", type=positive(int), default=200)
-    ct.add_argument("--skip", type=non_negative(int), default=5, help="frames to let settle")
+    ct.add_argument(
+        "--camera", required=True, help="device index, file, URL, pipeline, folder or ros2:TOPIC"
+    )
+    ct.add_argument(
+        "--out", type=path_arg, required=True, help="the image to write (.png, .jpg, ...)"
+    )
+    ct.add_argument("--min-features", type=positive(int, most=100_000), default=200)
+    ct.add_argument(
+        "--skip", type=non_negative(int, most=1000), default=5, help="frames to let settle"
+    )
     ct.set_defaults(func=run)
 
 
@@ -24,9 +30,18 @@ def run(args: argparse.Namespace) -> int:
     import cv2
 
     from hbvs.core.errors import InputError
+    from hbvs.runtime.outputs import IMAGE_OUT_SUFFIXES, output_file
     from hbvs.runtime.sources import open_live_camera
     from hbvs.vision.features import FeatureParams, detect
 
+    camera = Path(args.camera) if args.camera.strip() and "\0" not in args.camera else None
+    output_file(  # before the camera opens: never the video or the folder being read
+        args.out,
+        "--out",
+        IMAGE_OUT_SUFFIXES,
+        inputs=[camera] if camera is not None and camera.is_file() else [],
+        folders=[camera] if camera is not None and camera.is_dir() else [],
+    )
     source = open_live_camera(args.camera, fresh=False)
     try:
         for _ in range(args.skip):  # let auto exposure settle
@@ -40,7 +55,11 @@ def run(args: argparse.Namespace) -> int:
             f"refusing this target: {n} SIFT features, need {args.min_features}; point the camera "
             "at a textured, well-lit view (a newspaper on the wall works) and try again"
         )
-    if not cv2.imwrite(str(args.out), image):
+    try:
+        written = cv2.imwrite(str(args.out), image)
+    except cv2.error:
+        written = False
+    if not written:
         raise InputError(f"cannot write {args.out}")
     print(f"target saved: {args.out} ({image.shape[1]}x{image.shape[0]}, {n} features)")
     return 0

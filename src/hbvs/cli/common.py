@@ -10,10 +10,18 @@ from typing import Any, NoReturn
 
 from pydantic import BaseModel
 
+from hbvs.config.sections import LoopConfig
+
 #: Exit status of a run that ended without reaching the target.
 EXIT_NOT_REACHED = 3
 #: Options whose value is a comma-separated list of numbers that may start with a minus sign.
 NUMBER_LIST_OPTIONS = ("--start",)
+#: What ``--overwrite`` does, for every command that has it.
+OVERWRITE_HELP = (
+    "reuse an --out folder that holds files: take its lock (refused while another run holds "
+    "it) and replace the run's own files there (config.toml, log.csv, summary.json, figures); "
+    "other files are left alone"
+)
 
 
 class Parser(argparse.ArgumentParser):
@@ -56,42 +64,110 @@ def parse_start(text: str) -> dict[str, float]:
     return dict(zip(("x_m", "z_m", "phi_deg"), values, strict=True))
 
 
-def positive(kind: type) -> Any:
-    """An argparse type: a positive, finite number of ``kind``."""
+def _shown(value: float) -> str:
+    return f"{value:,}" if isinstance(value, int) else f"{value:g}"
+
+
+def number(
+    kind: type,
+    *,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+) -> Any:
+    """An argparse type: a finite number of ``kind`` (``int`` or ``float``) within bounds.
+
+    ``nan``, ``inf`` and numbers too large to hold are refused, as are values outside
+    ``gt``/``ge`` (lower) and ``lt``/``le`` (upper); the message says the range.
+    """
 
     def convert(text: str) -> Any:
         try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-        if not value > 0 or (isinstance(value, float) and not math.isfinite(value)):
-            raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
+            value = kind(text.strip())
+        except (ValueError, OverflowError):
+            noun = "a whole number" if kind is int else "a number"
+            raise argparse.ArgumentTypeError(f"expected {noun}, got {text!r:.40}") from None
+        if isinstance(value, float) and not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r:.40}")
+        if gt is not None and not value > gt:
+            low = "must be positive" if gt == 0 else f"must be more than {_shown(gt)}"
+            raise argparse.ArgumentTypeError(f"{low}, got {text!r:.40}")
+        if ge is not None and not value >= ge:
+            low = "must be zero or more" if ge == 0 else f"must be at least {_shown(ge)}"
+            raise argparse.ArgumentTypeError(f"{low}, got {text!r:.40}")
+        if lt is not None and not value < lt:
+            raise argparse.ArgumentTypeError(f"must be less than {_shown(lt)}, got {text!r:.40}")
+        if le is not None and not value <= le:
+            raise argparse.ArgumentTypeError(f"must be at most {_shown(le)}, got {text!r:.40}")
         return value
 
     return convert
 
 
-def non_negative(kind: type) -> Any:
-    """An argparse type: a finite number of ``kind``, zero or more."""
+def positive(kind: type, most: float | None = None) -> Any:
+    """An argparse type: a positive, finite number of ``kind`` (at most ``most``)."""
+    return number(kind, gt=0, le=most)
 
-    def convert(text: str) -> Any:
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-        if not value >= 0 or (isinstance(value, float) and not math.isfinite(value)):
-            raise argparse.ArgumentTypeError(f"must be zero or more, got {text!r}")
-        return value
 
-    return convert
+def non_negative(kind: type, most: float | None = None) -> Any:
+    """An argparse type: a finite number of ``kind``, zero or more (at most ``most``)."""
+    return number(kind, ge=0, le=most)
+
+
+def model_number(model: type[BaseModel], name: str) -> Any:
+    """An argparse type with the type and bounds of a settings field, so that a flag and the
+    configuration key it sets accept the same values.
+    """
+    info = model.model_fields[name]
+    bounds: dict[str, float] = {}
+    for meta in info.metadata:
+        for key in ("gt", "ge", "lt", "le"):
+            if getattr(meta, key, None) is not None:
+                bounds[key] = getattr(meta, key)
+    kind = int if info.annotation is int else float
+    return number(kind, **bounds)
+
+
+def path_arg(text: str) -> Path:
+    """An argparse type: a path that is not empty (``""`` would mean the current folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a path, got an empty string")
+    if "\0" in text:
+        raise argparse.ArgumentTypeError(f"a path cannot hold a NUL character: {text!r:.40}")
+    return Path(text)
 
 
 def robot_options(p: argparse.ArgumentParser) -> None:
-    """``--robot``, ``--protocol``, ``--baud``, ``--epuck2``."""
-    p.add_argument("--robot", required=True, help="epuck:PORT, dry-run or ros2:TOPIC")
+    """``--robot``, ``--protocol``, ``--baud``, ``--epuck2`` and the ROS 2 topic flags."""
+    from hbvs.robot.ros2_topics import PRESETS
+
+    p.add_argument(
+        "--robot", required=True, help="epuck:PORT, epuck2:HOST[:PORT], dry-run or ros2[:TOPIC]"
+    )
     p.add_argument("--protocol", choices=["ascii", "binary"], default="ascii")
-    p.add_argument("--baud", type=positive(int), default=115200)
+    p.add_argument("--baud", type=positive(int, most=4_000_000), default=115200)
     p.add_argument("--epuck2", action="store_true", help="e-puck2 limits (1100 steps/s)")
+    p.add_argument("--ros2-preset", choices=list(PRESETS), help="the topics of a ROS 2 setup")
+    p.add_argument("--ros2-namespace", default="", metavar="NS", help="for relative topics")
+
+
+def ros2_camera_options(p: argparse.ArgumentParser) -> None:
+    """``--ros2-camera-info``, ``--ros2-wait``: where a ROS 2 camera's calibration comes from."""
+    p.add_argument("--ros2-camera-info", metavar="TOPIC", help="default: beside the images")
+    p.add_argument("--ros2-wait", type=positive(float, most=600), default=10.0, metavar="SECONDS")
+
+
+def ros2_options(args: argparse.Namespace) -> Any:
+    """The :class:`~hbvs.robot.ros2_topics.Ros2Options` the ROS 2 flags name."""
+    from hbvs.robot.ros2_topics import Ros2Options
+
+    return Ros2Options(
+        args.ros2_preset,
+        args.ros2_namespace,
+        getattr(args, "ros2_camera_info", None),
+        getattr(args, "ros2_wait", 10.0),
+    )
 
 
 def robot_model(args: argparse.Namespace) -> Any:
@@ -101,17 +177,72 @@ def robot_model(args: argparse.Namespace) -> Any:
     return DiffDrive.epuck2() if getattr(args, "epuck2", False) else DiffDrive.epuck1()
 
 
-def run_options(p: argparse.ArgumentParser) -> None:
+def run_options(p: argparse.ArgumentParser, calibration_required: bool = True) -> None:
     """What ``run`` and ``replay`` share: target, calibration, controller, loop, output."""
-    p.add_argument("--target", type=Path, required=True, help="the target image")
-    p.add_argument("--calibration", type=Path, required=True, help="camera calibration")
+    p.add_argument("--target", type=path_arg, required=True, help="the target image")
+    p.add_argument(
+        "--calibration", type=path_arg, required=calibration_required, help="camera calibration"
+    )
     p.add_argument("--controller", choices=["fov_homing", "improved", "seed"])
-    p.add_argument("--config", type=Path, help="TOML file (controller, vision, loop)")
-    p.add_argument("--rate", type=positive(float), metavar="HZ")
-    p.add_argument("--duration", type=positive(float), metavar="SECONDS")
-    p.add_argument("--out", type=Path)
-    p.add_argument("--overwrite", action="store_true")
+    p.add_argument("--config", type=path_arg, help="TOML file (controller, vision, loop)")
+    p.add_argument("--rate", type=model_number(LoopConfig, "rate_hz"), metavar="HZ")
+    p.add_argument("--duration", type=model_number(LoopConfig, "duration_s"), metavar="SECONDS")
+    p.add_argument("--out", type=path_arg, help="run folder (default runs/COMMAND-DATE-TIME)")
+    p.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
     p.add_argument("--json", action="store_true")
+    rerun_option(p)
+
+
+def rerun_option(p: argparse.ArgumentParser) -> None:
+    """``--rerun FILE.rrd``: a Rerun recording of the run (``simulate``, ``run``, ``replay``)."""
+    p.add_argument(
+        "--rerun",
+        type=path_arg,
+        metavar="FILE.rrd",
+        help="write a Rerun recording of the run (needs hbvs[rerun]; open it with 'rerun "
+        "FILE.rrd'): camera image with inlier matches and the target's outline, the target "
+        "image, true and estimated path from above, h13/h33 and their references, v/w sent, "
+        "status, on one timeline; an existing file is replaced only with --overwrite",
+    )
+
+
+def run_outputs(args: argparse.Namespace) -> dict[str, list[Any]]:
+    """Check the outputs of ``run`` before any work: ``--record`` must be a new or empty folder
+    outside the camera's folder, and neither it nor ``--out`` an input. Returns the inputs and
+    folders being read, for :func:`~hbvs.runtime.runfolder.prepare_out_dir`.
+    """
+    from hbvs.runtime.outputs import output_folder
+
+    spec = str(getattr(args, "camera", "") or "")
+    camera = Path(spec) if spec.strip() and "\0" not in spec else None
+    inputs = [args.target, args.calibration, args.config]
+    folders = []
+    if camera is not None and camera.is_dir():
+        folders.append(camera)
+    elif camera is not None and camera.is_file():
+        inputs.append(camera)
+    record = getattr(args, "record", None)
+    if record is not None:
+        output_folder(record, "--record", inputs=inputs, folders=folders)
+    if args.out is not None:
+        output_folder(args.out, "--out", reuse=args.overwrite, inputs=inputs, folders=folders)
+    return {"inputs": inputs, "folders": folders}
+
+
+def recorders(args: argparse.Namespace) -> list[Any]:
+    """The observers (:mod:`hbvs.runtime.observe`) the recording options name: ``--bag``,
+    ``--rerun``.
+    """
+    observers: list[Any] = []
+    if getattr(args, "bag", None) is not None:
+        from hbvs.runtime.bag import BagWriter
+
+        observers.append(BagWriter(args.bag))
+    if getattr(args, "rerun", None) is not None:
+        from hbvs.runtime.rerun_log import RerunRecorder
+
+        observers.append(RerunRecorder(args.rerun))
+    return observers
 
 
 def run_config(args: argparse.Namespace) -> Any:

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import Any
+
+from hbvs.cli.common import path_arg
 
 
 def add_parser(sub: Any) -> None:
@@ -12,7 +13,7 @@ def add_parser(sub: Any) -> None:
     config = sub.add_parser(
         "config", help="print the configuration (defaults, or a file's, resolved) as TOML"
     )
-    config.add_argument("--config", type=Path, help="TOML file to resolve and check")
+    config.add_argument("--config", type=path_arg, help="TOML file to resolve and check")
     config.set_defaults(func=run)
 
 

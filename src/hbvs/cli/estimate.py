@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 from typing import Any
 
-from hbvs.cli.common import default, non_negative
+from hbvs.cli.common import default, model_number, path_arg
 from hbvs.vision.params import EstimatorParams
 
 
@@ -19,9 +18,9 @@ def add_parser(sub: Any) -> None:
         description="Match a current image against a target image: robust homography, h13 and "
         "h33, and with a calibration the epipoles, psi and the pose up to the wall distance.",
     )
-    est.add_argument("target", type=Path, help="the target image")
-    est.add_argument("current", type=Path, help="the current image")
-    est.add_argument("--calibration", type=Path, help="camera calibration (OpenCV or ROS YAML)")
+    est.add_argument("target", type=path_arg, help="the target image")
+    est.add_argument("current", type=path_arg, help="the current image")
+    est.add_argument("--calibration", type=path_arg, help="camera calibration (OpenCV or ROS YAML)")
     est.add_argument(
         "--epipoles",
         choices=["homography", "fundamental", "rig"],
@@ -31,7 +30,7 @@ def add_parser(sub: Any) -> None:
     est.add_argument("--detector", choices=["sift", "orb"], default="sift")
     est.add_argument(
         "--refine",
-        type=non_negative(int),
+        type=model_number(EstimatorParams, "refine_passes"),
         default=default(EstimatorParams, "refine_passes"),
         metavar="N",
         help=f"rectify-and-rematch passes (default {default(EstimatorParams, 'refine_passes')}:"
@@ -39,12 +38,17 @@ def add_parser(sub: Any) -> None:
     )
     est.add_argument(
         "--wall-tilt",
-        type=float,
+        type=model_number(EstimatorParams, "wall_tilt_deg"),
         default=default(EstimatorParams, "wall_tilt_deg"),
         metavar="DEG",
         help="prior on the wall's turn about the vertical (default 0: facing the target)",
     )
-    est.add_argument("--draw", type=Path, metavar="OUT.png", help="draw matches and outline")
+    est.add_argument(
+        "--draw",
+        type=path_arg,
+        metavar="OUT.png",
+        help="draw matches and outline (an image file; never one of the inputs)",
+    )
     est.add_argument("--json", action="store_true", help="print JSON")
     est.set_defaults(func=run)
 
@@ -57,10 +61,13 @@ def run(args: argparse.Namespace) -> int:
     from hbvs.core.camera_files import load_camera
     from hbvs.core.errors import InputError
     from hbvs.core.imageio import read_image
+    from hbvs.runtime.outputs import IMAGE_OUT_SUFFIXES, output_file
     from hbvs.vision.draw import draw_estimate
     from hbvs.vision.estimator import estimate_pair
-    from hbvs.vision.features import FeatureParams
 
+    if args.draw is not None:  # before any work: a refused path leaves nothing behind
+        inputs = (args.target, args.current, args.calibration)
+        output_file(args.draw, "--draw", IMAGE_OUT_SUFFIXES, inputs=inputs)
     target = read_image(args.target)
     current = read_image(args.current)
     calibrated = args.calibration is not None
@@ -74,8 +81,8 @@ def run(args: argparse.Namespace) -> int:
                 f"{current.shape[1]}x{current.shape[0]}): use images of one camera"
             )
         camera = Camera.from_fov(target.shape[1], target.shape[0], 60.0)
-    params = EstimatorParams(
-        features=FeatureParams(detector=args.detector),
+    params = EstimatorParams.checked(
+        features={"detector": args.detector},
         epipoles=args.epipoles if calibrated else "homography",
         refine_passes=args.refine,
         wall_tilt_deg=args.wall_tilt,
@@ -91,7 +98,11 @@ def run(args: argparse.Namespace) -> int:
             est.H_pixels,
             camera.corners(),
         )
-        if not cv2.imwrite(str(args.draw), picture):
+        try:
+            written = cv2.imwrite(str(args.draw), picture)
+        except cv2.error:
+            written = False
+        if not written:
             raise InputError(f"cannot write the drawing to {args.draw}")
         doc["drawing"] = str(args.draw)
     if args.json:

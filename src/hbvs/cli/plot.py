@@ -3,21 +3,43 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
+import sys
 from typing import Any
+
+from hbvs.cli.common import path_arg
+
+#: The figures ``hbvs plot`` writes into the run folder.
+FIGURES = ("outputs.png", "commands.png", "epipoles.png", "path.png")
 
 
 def add_parser(sub: Any) -> None:
     """Register ``plot`` and its options."""
-    plot = sub.add_parser("plot", help="redraw the figures of a run folder")
-    plot.add_argument("run_dir", type=Path, help="a folder written by simulate or run")
+    plot = sub.add_parser(
+        "plot",
+        help="redraw the figures of a run folder",
+        description="Redraw the figures of a run folder from its log.csv and config.toml. "
+        "Rows of a damaged log (cut short by a crash or kill -9, bytes that are not text) are "
+        "left out, and a line on stderr says which.",
+    )
+    plot.add_argument("run_dir", type=path_arg, help="a folder written by simulate or run")
     plot.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """``hbvs plot``."""
-    from hbvs.runtime.figures import make_figures
+    from hbvs.core.errors import InputError
+    from hbvs.runtime.figures import describe_skipped, draw_figures
+    from hbvs.runtime.outputs import IMAGE_OUT_SUFFIXES, output_file
 
-    for path in make_figures(args.run_dir):
+    folder = args.run_dir
+    if not (folder / "log.csv").is_file():
+        raise InputError(f"no log.csv in {folder}: is it a run folder?")
+    inputs = [folder / "log.csv", folder / "config.toml"]
+    for name in FIGURES:  # before drawing: a folder or a device in the way is one line
+        output_file(folder / name, f"figure {name}", IMAGE_OUT_SUFFIXES, inputs=inputs)
+    figures = draw_figures(folder)
+    for path in figures.paths:
         print(path)
+    if figures.skipped:
+        print(f"hbvs plot: {describe_skipped(figures.skipped)}", file=sys.stderr)
     return 0

@@ -8,8 +8,18 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from hbvs.cli.common import EXIT_NOT_REACHED, default, non_negative, parse_start, positive
-from hbvs.config.sections import CameraConfig, LoopConfig, SceneConfig
+from hbvs.cli.common import (
+    EXIT_NOT_REACHED,
+    OVERWRITE_HELP,
+    default,
+    model_number,
+    parse_start,
+    path_arg,
+    recorders,
+    rerun_option,
+)
+from hbvs.config.model import SimConfig
+from hbvs.config.sections import CameraConfig, LoopConfig, NoiseConfig, SceneConfig
 from hbvs.control.factory import ControllerConfig
 from hbvs.control.seed import SeedParams
 
@@ -27,7 +37,7 @@ def add_parser(sub: Any) -> None:
         f"the real vision front end, the {default(ControllerConfig, 'name')} controller. "
         "Exit status 0: target reached; 3: not reached.",
     )
-    sim.add_argument("--config", type=Path, help="TOML file with any part of the configuration")
+    sim.add_argument("--config", type=path_arg, help="TOML file with any part of the configuration")
     sim.add_argument(
         "--start", type=parse_start, metavar="X,Z,PHI_DEG", help="start pose (m, m, deg)"
     )
@@ -42,10 +52,25 @@ def add_parser(sub: Any) -> None:
         help="epipole source in points and image fidelity (default: homography)",
     )
     sim.add_argument("--rig", action="store_true", help="put the checkerboard rig on the wall")
-    sim.add_argument("--video", type=Path, metavar="OUT.mp4", help="write a video of the run")
+    sim.add_argument("--video", type=path_arg, metavar="OUT.mp4", help="write a video of the run")
     sim.add_argument(
-        "--record", type=Path, metavar="DIR", help="save frames, target and calibration (replay)"
+        "--record",
+        type=path_arg,
+        metavar="DIR",
+        help="save frames, target and calibration (replay) in a new or empty folder "
+        "(image fidelity)",
     )
+    sim.add_argument(
+        "--bag",
+        type=path_arg,
+        metavar="DIR",
+        help="write the run as a ROS 2 bag (MCAP) in a new or empty folder, never replaced "
+        "(needs hbvs[bags]): camera images as rendered (mono8, bgr8; the points and model "
+        "fidelities have no images, the rest is written), camera_info, /cmd_vel (Twist), the "
+        "estimated and the true pose (PoseStamped, frame target_optical_frame); hbvs replay "
+        "reads it",
+    )
+    rerun_option(sim)
     sim.add_argument(
         "--progress", action="store_true", help="show a progress bar (default: on a terminal)"
     )
@@ -57,9 +82,11 @@ def add_parser(sub: Any) -> None:
     )
     _seed_options(sim)
     _loop_options(sim)
-    sim.add_argument("--seed", type=non_negative(int), help="random seed (default 0)")
-    sim.add_argument("--out", type=Path, help="run folder (default runs/simulate-DATE-TIME)")
-    sim.add_argument("--overwrite", action="store_true", help="reuse a non-empty --out folder")
+    sim.add_argument(
+        "--seed", type=model_number(SimConfig, "random_seed"), help="random seed (default 0)"
+    )
+    sim.add_argument("--out", type=path_arg, help="run folder (default runs/simulate-DATE-TIME)")
+    sim.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
     sim.add_argument("--no-figures", action="store_true", help="skip the figures")
     sim.add_argument("--json", action="store_true", help="print summary.json instead of text")
     sim.set_defaults(func=run)
@@ -69,30 +96,37 @@ def _seed_options(sim: argparse.ArgumentParser) -> None:
     """The seed law's gains, times and wall-distance estimate."""
     seed = SeedParams
     sim.add_argument(
-        "--k13", type=positive(float), help=f"gain on h13 (default {default(seed, 'k13'):g})"
+        "--k13",
+        type=model_number(seed, "k13"),
+        help=f"gain on h13 (default {default(seed, 'k13'):g})",
     )
     sim.add_argument(
-        "--k33", type=positive(float), help=f"gain on h33 (default {default(seed, 'k33'):g})"
+        "--k33",
+        type=model_number(seed, "k33"),
+        help=f"gain on h33 (default {default(seed, 'k33'):g})",
     )
     sim.add_argument(
         "--t1",
-        type=positive(float),
+        type=model_number(seed, "t1_s"),
         metavar="SECONDS",
         help=f"T1 (default {default(seed, 't1_s'):g} s)",
     )
     sim.add_argument(
         "--t2",
-        type=positive(float),
+        type=model_number(seed, "t2_s"),
         metavar="SECONDS",
         help=f"T2 (default {default(seed, 't2_s'):g} s)",
     )
     sim.add_argument("--psi-rate", choices=["model", "difference"], help="how dpsi/dt is had")
     sim.add_argument(
-        "--wall-distance", type=positive(float), metavar="M", help="true wall distance (sim)"
+        "--wall-distance",
+        type=model_number(SceneConfig, "wall_distance_m"),
+        metavar="M",
+        help="true wall distance (sim)",
     )
     sim.add_argument(
         "--wall-estimate",
-        type=positive(float),
+        type=model_number(seed, "wall_distance_estimate_m"),
         metavar="M",
         help="the seed law's estimate of the wall distance",
     )
@@ -102,27 +136,33 @@ def _loop_options(sim: argparse.ArgumentParser) -> None:
     """Rate, delay, time limit and the model fidelity's noise."""
     sim.add_argument(
         "--rate",
-        type=positive(float),
+        type=model_number(LoopConfig, "rate_hz"),
         metavar="HZ",
         help=f"loop rate (default {default(LoopConfig, 'rate_hz'):g})",
     )
     sim.add_argument(
         "--delay",
-        type=non_negative(int),
+        type=model_number(LoopConfig, "delay_samples"),
         metavar="SAMPLES",
         help=f"command delay (default {default(LoopConfig, 'delay_samples')})",
     )
     sim.add_argument(
         "--duration",
-        type=positive(float),
+        type=model_number(LoopConfig, "duration_s"),
         metavar="SECONDS",
         help=f"time limit (default {default(LoopConfig, 'duration_s'):g})",
     )
     sim.add_argument(
-        "--noise-h", type=non_negative(float), metavar="PX", help="homography corner noise"
+        "--noise-h",
+        type=model_number(NoiseConfig, "homography_px"),
+        metavar="PX",
+        help="homography corner noise",
     )
     sim.add_argument(
-        "--noise-epipole", type=non_negative(float), metavar="PX", help="epipole noise"
+        "--noise-epipole",
+        type=model_number(NoiseConfig, "epipole_px"),
+        metavar="PX",
+        help="epipole noise",
     )
 
 
@@ -182,23 +222,62 @@ def print_summary(s: dict[str, Any], out: Path) -> None:
     print(f"run folder: {out}")
 
 
+def check_outputs(args: argparse.Namespace, config: SimConfig) -> list[Any]:
+    """Check ``--video`` and ``--record`` before any work; returns the inputs no output may
+    touch: ``--config`` and the scene's texture and target image files.
+    """
+    import importlib.util
+
+    from hbvs.core.errors import ConfigError
+    from hbvs.runtime.outputs import VIDEO_OUT_SUFFIXES, output_file, output_folder
+
+    inputs = [args.config, config.scene.target_image]
+    if config.scene.texture != "newspaper":
+        inputs.append(config.scene.texture)
+    if args.video is not None:
+        created = [args.out] if args.out is not None else []
+        output_file(args.video, "--video", VIDEO_OUT_SUFFIXES, inputs=inputs, created=created)
+        if importlib.util.find_spec("imageio_ffmpeg") is None:
+            raise ConfigError("--video needs imageio-ffmpeg: pip install 'hbvs[video]'")
+    if args.record is not None:
+        if config.fidelity != "image":
+            raise ConfigError("--record saves camera frames: it needs --fidelity image")
+        output_folder(args.record, "--record", inputs=inputs)
+    if args.bag is not None:
+        from hbvs.runtime.bag import check_bag_output
+
+        check_bag_output(args.bag, inputs=inputs, others=[args.out, args.record])
+    if args.rerun is not None:
+        from hbvs.runtime.rerun_log import check_rerun_output
+
+        others = {"--record": args.record, "--bag": args.bag}
+        created = [args.out]
+        check_rerun_output(
+            args.rerun, overwrite=args.overwrite, inputs=inputs, created=created, others=others
+        )
+    return inputs
+
+
 def run(args: argparse.Namespace) -> int:
     """``hbvs simulate``."""
     from hbvs.config import resolve_config
-    from hbvs.runtime.runfolder import prepare_out_dir
+    from hbvs.runtime.runfolder import claim_run_dir
     from hbvs.sim.run import simulate
 
     config = resolve_config(args.config, overrides(args))
-    out = prepare_out_dir(args.out, "simulate", args.overwrite)
+    inputs = check_outputs(args, config)
     show = args.progress or (sys.stderr.isatty() and not args.json)
-    summary = simulate(
-        config,
-        out,
-        figures=not args.no_figures,
-        video=args.video,
-        progress=show,
-        record=args.record,
-    )
+    with claim_run_dir(args.out, "simulate", args.overwrite, inputs=inputs) as run_dir:
+        out = run_dir.path
+        summary = simulate(
+            config,
+            out,
+            figures=not args.no_figures,
+            video=args.video,
+            progress=show,
+            record=args.record,
+            observers=recorders(args),
+        )
     if args.json:
         print(json.dumps(summary, indent=2))
     else:

@@ -26,7 +26,7 @@ from hbvs.config.sections import (
 )
 from hbvs.control.factory import ControllerConfig
 from hbvs.core.errors import ConfigError
-from hbvs.core.params import Params
+from hbvs.core.params import Params, describe_validation_error
 from hbvs.core.tomlio import deep_merge, dump_toml, read_toml
 from hbvs.vision.params import EstimatorParams
 
@@ -37,7 +37,9 @@ class SimConfig(Params):
     fidelity: Literal["model", "points", "image"] = Field(
         "image", description="closed form, projected points, or rendered images + vision"
     )
-    random_seed: int = Field(0, ge=0, description="seed of every random draw of the run")
+    random_seed: int = Field(
+        0, ge=0, le=2**63 - 1, description="seed of every random draw of the run"
+    )
     start: StartConfig = StartConfig()
     scene: SceneConfig = SceneConfig()
     camera: CameraConfig = CameraConfig()
@@ -54,14 +56,22 @@ class SimConfig(Params):
 
 def format_validation_error(exc: ValidationError) -> str:
     """One line naming each offending key, what is wrong with it, and the value given."""
-    parts = []
-    for err in exc.errors():
-        where = ".".join(str(p) for p in err["loc"]) or "config"
-        msg = err["msg"].removeprefix("Value error, ")
-        given = err.get("input")
-        shown = "" if isinstance(given, dict) or err["type"] == "missing" else f" (got {given!r})"
-        parts.append(f"{where}: {msg}{shown}")
-    return "invalid configuration: " + "; ".join(parts)
+    return "invalid configuration: " + describe_validation_error(exc)
+
+
+def _check_tables(data: dict[str, Any], over: dict[str, Any], prefix: str, path: Any) -> None:
+    """Refuse a file whose value is not a table where a flag sets a key inside one (merging
+    would replace the bad value and hide it).
+    """
+    for key, value in over.items():
+        if isinstance(value, dict) and key in data:
+            if not isinstance(data[key], dict):
+                source = f" in {path}" if path is not None else ""
+                raise ConfigError(
+                    f"invalid configuration: {prefix}{key}: must be a table, got "
+                    f"{data[key]!r:.40}{source}"
+                )
+            _check_tables(data[key], value, f"{prefix}{key}.", path)
 
 
 def resolve_config(path: Path | None = None, overrides: dict[str, Any] | None = None) -> SimConfig:
@@ -73,6 +83,7 @@ def resolve_config(path: Path | None = None, overrides: dict[str, Any] | None = 
         The file is missing or malformed, or a value is unknown or out of range.
     """
     data: dict[str, Any] = read_toml(path) if path is not None else {}
+    _check_tables(data, overrides or {}, "", path)
     data = deep_merge(data, overrides or {})
     try:
         return SimConfig.model_validate(data)

@@ -18,7 +18,9 @@ class ConfigError(HbvsError, ValueError):
 
 
 class InputError(HbvsError):
-    """An input file is missing, unreadable, or not of the expected kind."""
+    """An input is missing, unreadable, or not of the expected kind: a file, an image or a time
+    stamp handed to the library, a camera frame.
+    """
 
 
 class GeometryError(HbvsError, ValueError):

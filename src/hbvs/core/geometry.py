@@ -368,3 +368,15 @@ def transfer_distance(H_a: np.ndarray, H_b: np.ndarray, points: np.ndarray) -> f
     return float(
         np.linalg.norm(transfer_points(H_a, points) - transfer_points(H_b, points), axis=1).mean()
     )
+
+
+def target_bearing(pose: ScaledPose) -> float:
+    """Bearing (radians, positive to the right) of the target's centre in the current view.
+
+    The target's centre is the wall point on the target camera's optical axis, ``(0, 0, 1)`` in
+    units of the wall distance for a wall facing the target; ``pose`` is the current camera's
+    pose up to that distance.
+    """
+    dx, dz = -pose.x_over_d, 1.0 - pose.z_over_d
+    c, s = math.cos(pose.phi), math.sin(pose.phi)
+    return math.atan2(c * dx + s * dz, -s * dx + c * dz)

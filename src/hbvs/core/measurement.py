@@ -45,6 +45,10 @@ class Measurement:
     timings : Mapping[str, float]
         Seconds spent per stage of the front end (``capture``, ``features``, ``matching``,
         ``tracking``, ``fit``, ``epipoles``), where measured.
+    latency_s : float
+        Seconds from the image's capture to the moment the command computed from it acts on
+        the wheels, as far as known: the age of the frame when it was measured, plus the
+        loop's command delay. Controllers use it to stay stable on a slow machine.
     """
 
     t: float
@@ -60,6 +64,7 @@ class Measurement:
     inliers: int = -1
     rms_px: float = NAN
     timings: Mapping[str, float] = field(default_factory=dict)
+    latency_s: float = 0.0
 
     @classmethod
     def invalid(cls, t: float, reason: str) -> Measurement:
@@ -84,6 +89,10 @@ class Measurement:
     def with_timings(self, **timings: float) -> Measurement:
         """This measurement with more stage timings (seconds)."""
         return replace(self, timings={**self.timings, **timings})
+
+    def with_latency(self, latency_s: float) -> Measurement:
+        """This measurement with another latency (seconds)."""
+        return replace(self, latency_s=latency_s)
 
     def with_homography_of(self, other: Measurement) -> Measurement:
         """This measurement with the homography (and what derives from it) of ``other``."""

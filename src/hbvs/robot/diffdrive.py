@@ -34,8 +34,18 @@ class DiffDrive:
 
     def __post_init__(self) -> None:
         for name in ("wheel_radius_m", "axle_m", "steps_per_rev", "max_steps_per_s"):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"robot {name} must be positive, got {getattr(self, name)}")
+            value = getattr(self, name)
+            try:
+                ok = value > 0 and math.isfinite(value)
+            except TypeError:
+                ok = False
+            if not ok:
+                raise ConfigError(f"robot {name} must be a positive finite number, got {value!r}")
+        if not math.isfinite(self.max_wheel_speed) or self.max_wheel_speed <= 0:
+            raise ConfigError(
+                f"the robot's wheel limit ({self.max_wheel_speed!r} m/s) is not a positive finite "
+                "number: check wheel_radius_m, steps_per_rev and max_steps_per_s"
+            )
 
     @classmethod
     def epuck1(cls) -> DiffDrive:
@@ -81,10 +91,26 @@ class DiffDrive:
         """Scale ``(v, w)`` down so that neither wheel exceeds its limit, keeping the curvature.
 
         Both wheels are scaled by the same factor, so ``w / v`` (the path's curvature) and the
-        direction of motion are kept; a command within the limits is returned unchanged.
+        direction of motion are kept; a command within the limits is returned unchanged. Safe
+        for any input: anything that is not a pair of finite numbers (NaN, infinity, a string)
+        gives ``(0, 0)``; a huge finite command is scaled like any other. The result is always
+        finite and within the limit.
         """
+        try:
+            v, w = float(v), float(w)
+        except (TypeError, ValueError):
+            return 0.0, 0.0
+        if not (math.isfinite(v) and math.isfinite(w)):
+            return 0.0, 0.0
+        scale = max(abs(v), abs(w), 1.0)  # so that a huge command cannot overflow
+        v0, w0 = v / scale, w / scale
+        left, right = self.wheel_speeds(v0, w0)
+        ratio = max(abs(left), abs(right)) / self.max_wheel_speed  # of (v0, w0)
+        if ratio * scale <= 1.0:
+            return v, w
+        v, w = v0 / ratio, w0 / ratio
         left, right = self.wheel_speeds(v, w)
-        ratio = max(abs(left), abs(right)) / self.max_wheel_speed
-        if ratio <= 1.0 or not math.isfinite(ratio):
-            return (v, w) if math.isfinite(ratio) else (0.0, 0.0)
-        return v / ratio, w / ratio
+        over = max(abs(left), abs(right)) / self.max_wheel_speed
+        if over > 1.0:  # rounding put a wheel a hair over its limit
+            v, w = v / over, w / over
+        return v, w

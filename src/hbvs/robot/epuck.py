@@ -8,12 +8,19 @@ robot answers only after it.
 
 Bluetooth (e-puck1, e-puck2 with selector 3) appears as ``/dev/rfcommN`` once bound with
 ``rfcomm bind``; the e-puck2's USB port (selector 8) as ``/dev/ttyACMN``.
+
+Every reply is checked (its length, its letter, its numbers and their range): one that is not
+what the firmware sends is a :class:`~hbvs.core.errors.RobotError` naming the port. A stop is
+confirmed where the protocol answers (ASCII ``S`` is answered ``s``; in binary mode the wheel
+speeds are read back with ``-E``) and retried for at most ``stop_timeout`` seconds.
 """
 
 from __future__ import annotations
 
+import math
 import struct
 import threading
+import time
 from typing import Literal
 
 import numpy as np
@@ -23,6 +30,11 @@ from hbvs.core.geometry import Pose
 from hbvs.robot.diffdrive import DiffDrive
 
 Protocol = Literal["ascii", "binary"]
+
+#: Longest ASCII reply line read, bytes (the firmware's longest, the version, is under 100).
+MAX_REPLY_BYTES = 256
+#: The firmware's camera buffer, bytes: an image header asking for more is malformed.
+MAX_IMAGE_BYTES = 4056
 
 
 def binary_command(letter: str) -> int:
@@ -63,7 +75,10 @@ class EpuckLink:
     timeout : float
         Seconds to wait for a reply.
     max_steps : int
-        Wheel speeds are clamped to ``[-max_steps, max_steps]`` before they are sent.
+        Wheel speeds are clamped to ``[-max_steps, max_steps]`` before they are sent; a robot
+        that reports speeds outside this range is answering garbage.
+    stop_timeout : float
+        Seconds a stop is retried for until the robot confirms it.
 
     Raises
     ------
@@ -78,6 +93,7 @@ class EpuckLink:
         baud: int = 115200,
         timeout: float = 0.5,
         max_steps: int = 1000,
+        stop_timeout: float = 1.0,
     ) -> None:
         try:
             import serial
@@ -94,6 +110,7 @@ class EpuckLink:
         self.port = port
         self.protocol = protocol
         self.max_steps = max_steps
+        self.stop_timeout = stop_timeout
         self._lock = threading.RLock()  # the capture thread and the loop share the link
         try:
             self.serial = serial.Serial(port, baud, timeout=timeout, write_timeout=timeout)
@@ -120,31 +137,71 @@ class EpuckLink:
                 data = (
                     self.serial.read(reply)
                     if isinstance(reply, int)
-                    else self.serial.read_until(reply)
+                    else self.serial.read_until(reply, MAX_REPLY_BYTES)
                 )
         except self._errors as exc:
             self.closed = True
             raise RobotError(
                 f"the serial link to the e-puck on {self.port} was lost: {exc}"
             ) from None
-        expected = reply if isinstance(reply, int) else None
-        if (expected is not None and len(data) != expected) or (expected is None and not data):
-            raise RobotError(f"the e-puck on {self.port} did not answer in time (got {data!r})")
+        if not data:
+            raise RobotError(f"the e-puck on {self.port} did not answer in time")
+        if isinstance(reply, int) and len(data) != reply:
+            raise RobotError(
+                f"short answer from the e-puck on {self.port}: {len(data)} of {reply} bytes "
+                f"({data!r})"
+            )
+        if isinstance(reply, bytes) and not data.endswith(reply):
+            raise RobotError(
+                f"malformed answer from the e-puck on {self.port}: {data[:40]!r} does not end "
+                "in CR LF (wrong baud rate or protocol, or not an e-puck?)"
+            )
         return data
 
     def _ascii(self, line: str, letter: str) -> list[str]:
+        """Send one ASCII request; the reply's fields after its letter."""
         data = self._io(f"{line}\r".encode("ascii"), b"\r\n")
         text = data.decode("ascii", errors="replace").strip()
         if text.startswith("z"):
-            raise RobotError(f"the e-puck did not know the command {line!r}: {text}")
-        if not text.startswith(letter):
-            raise RobotError(f"unexpected answer to {line!r} from the e-puck: {text!r}")
+            raise RobotError(f"the e-puck on {self.port} did not know the command {line!r}: {text}")
+        if text != letter and not text.startswith(letter + ","):
+            raise RobotError(
+                f"unexpected answer to {line!r} from the e-puck on {self.port}: {text[:40]!r}"
+            )
         return text.split(",")[1:]
+
+    def _speeds(self, values: tuple[object, ...], raw: object) -> tuple[int, int]:
+        """Two reported wheel speeds, checked: integers within ``[-max_steps, max_steps]``."""
+        try:
+            left, right = (int(v) for v in values)  # type: ignore[call-overload]
+        except (TypeError, ValueError):
+            left = right = None
+        if left is None or right is None or max(abs(left), abs(right)) > self.max_steps:
+            raise RobotError(
+                f"malformed wheel speeds from the e-puck on {self.port}: {raw!r} (expected two "
+                f"integers within +-{self.max_steps} steps/s; wrong protocol, or not an e-puck?)"
+            )
+        return left, right
 
     # --- commands -------------------------------------------------------------------------
 
     def clamp(self, steps: float) -> int:
-        """Round and clamp a wheel speed to what the firmware takes, steps/s."""
+        """Round and clamp a wheel speed to what the firmware takes, steps/s.
+
+        Raises
+        ------
+        RobotError
+            The speed is not a finite number (nothing is sent).
+        """
+        try:
+            finite = math.isfinite(steps)
+        except TypeError:
+            finite = False
+        if not finite:
+            raise RobotError(
+                f"refusing to send the wheel speed {steps!r} to the e-puck on {self.port}: "
+                "not a finite number"
+            )
         return int(max(-self.max_steps, min(self.max_steps, round(steps))))
 
     def set_speed(self, left: float, right: float) -> tuple[int, int]:
@@ -157,25 +214,49 @@ class EpuckLink:
         return lt, rt
 
     def get_speed(self) -> tuple[int, int]:
-        """The last commanded wheel speeds (steps/s)."""
+        """The last commanded wheel speeds (steps/s), as the robot reports them.
+
+        Raises
+        ------
+        RobotError
+            No answer, or not two integers within ``[-max_steps, max_steps]``.
+        """
         if self.protocol == "ascii":
             vals = self._ascii("E", "e")
-            return int(vals[0]), int(vals[1])
+            if len(vals) != 2:
+                raise RobotError(
+                    f"malformed wheel speeds from the e-puck on {self.port}: {','.join(vals)!r}"
+                )
+            return self._speeds(tuple(vals), ",".join(vals))
         data = self._io(bytes([binary_command("E"), 0]), 4)
-        left, right = struct.unpack("<hh", data)
-        return left, right
+        return self._speeds(struct.unpack("<hh", data), data)
 
-    def stop(self) -> None:
-        """Stop the motors (never raises: it is called on every way out)."""
-        if self.closed:
-            return
-        try:
-            if self.protocol == "ascii":
-                self._ascii("S", "s")
-            else:
+    def stop(self) -> bool:
+        """Stop the motors and confirm it; never raises (it is called on every way out).
+
+        The stop is sent again until the robot confirms it (ASCII: the ``s`` answer; binary:
+        wheel speeds read back as ``(0, 0)``), for at most ``stop_timeout`` seconds.
+
+        Returns
+        -------
+        bool
+            Whether the robot confirmed the stop (``False``: no confirmation in time, or the
+            link is closed or lost).
+        """
+        deadline = time.monotonic() + self.stop_timeout
+        while not self.closed:
+            try:
+                if self.protocol == "ascii":
+                    self._ascii("S", "s")
+                    return True
                 self._io(encode_speed_binary(0, 0), None)
-        except RobotError:
-            pass
+                if self.get_speed() == (0, 0):
+                    return True
+            except RobotError:
+                pass
+            if time.monotonic() >= deadline:
+                return False
+        return False
 
     def set_camera(self, mode: int = 1, width: int = 40, height: int = 40, zoom: int = 8) -> None:
         """Set the camera window (ASCII ``J,mode,w,h,zoom``; mode 0 grey, 1 RGB565).
@@ -195,6 +276,11 @@ class EpuckLink:
             header = self._io(bytes([binary_command("I"), 0]), 3)
             mode, w, h = header
             size = w * h * (2 if mode == 1 else 1)
+            if mode not in (0, 1) or not 0 < size <= MAX_IMAGE_BYTES:
+                raise RobotError(
+                    f"malformed image header from the e-puck on {self.port}: mode {mode}, "
+                    f"{w}x{h} (expected mode 0 or 1 and at most {MAX_IMAGE_BYTES} bytes)"
+                )
             try:
                 body = self.serial.read(size)
             except self._errors as exc:
@@ -203,7 +289,9 @@ class EpuckLink:
                     f"the serial link to the e-puck on {self.port} was lost: {exc}"
                 ) from None
         if len(body) != size:
-            raise RobotError(f"short image from the e-puck: {len(body)} of {size} bytes")
+            raise RobotError(
+                f"short image from the e-puck on {self.port}: {len(body)} of {size} bytes"
+            )
         if mode == 1:
             return decode_rgb565(body, w, h)
         return np.frombuffer(body, np.uint8).reshape(h, w)
@@ -242,10 +330,11 @@ class EpuckDrive:
         """Send the wheel speeds for ``(v, w)``; the robot keeps them until the next command."""
         self.sent = self.link.set_speed(*self.robot.to_steps(v, w))
 
-    def stop(self) -> None:
-        """Stop the motors."""
-        self.link.stop()
+    def stop(self) -> bool:
+        """Stop the motors; whether the robot confirmed it (see :meth:`EpuckLink.stop`)."""
+        confirmed = self.link.stop()
         self.sent = (0, 0)
+        return confirmed
 
     def truth(self) -> Pose | None:
         """A real robot has no ground truth."""

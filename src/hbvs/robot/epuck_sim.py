@@ -50,6 +50,17 @@ class SimulatedEpuck:
         The firmware's clamp on wheel speeds (1000 e-puck1, 1100 e-puck2).
     welcome : bool
         Print the start-up banner, as the robot does.
+    reply : callable, optional
+        ``reply(request, answer) -> bytes``: what is sent back instead of the firmware's
+        ``answer`` to a framed ``request`` (``b""`` for requests the firmware does not answer),
+        to play a robot, a port or a baud rate that answers garbage.
+
+    Attributes
+    ----------
+    received : list of bytes
+        Every request, as framed (ASCII lines with their CR, binary chains with their 0x00).
+    log : list of (float, bytes)
+        The same requests with the ``time.monotonic()`` at which each one arrived.
     """
 
     def __init__(
@@ -59,6 +70,7 @@ class SimulatedEpuck:
         camera: Callable[[Pose], np.ndarray] | None = None,
         max_steps: int = 1000,
         welcome: bool = True,
+        reply: Callable[[bytes, bytes], bytes] | None = None,
     ) -> None:
         import pty
         import tty
@@ -70,6 +82,8 @@ class SimulatedEpuck:
         tty.setraw(self._slave)
         self.port = os.ttyname(self._slave)
         self.received: list[bytes] = []  # every request, as framed
+        self.log: list[tuple[float, bytes]] = []  # and when it arrived (time.monotonic())
+        self.reply = reply
         self.window = (1, 40, 40)  # camera mode (1 colour RGB565, 0 grey), width, height
         self.speed = (0, 0)
         self._pose = start if start is not None else Pose(0.0, 0.0, 0.0)
@@ -168,6 +182,7 @@ class SimulatedEpuck:
                 return
             if not data:
                 return
+            arrived = time.monotonic()
             buf += data
             while buf:
                 if buf[0] & 0x80:  # binary chain up to its 0x00 (a -D payload may hold 0x00)
@@ -175,7 +190,7 @@ class SimulatedEpuck:
                     if end is None:
                         break
                     chain, buf = buf[:end], buf[end + 1 :]
-                    self.received.append(chain + b"\x00")
+                    request = chain + b"\x00"
                     reply = self._reply_binary(chain)
                 else:
                     buf = buf.lstrip(b"\r\n")
@@ -183,13 +198,28 @@ class SimulatedEpuck:
                     if cut < 0:
                         break
                     line, buf = buf[:cut], buf[cut + 1 :]
-                    self.received.append(line + b"\r")
+                    request = line + b"\r"
                     reply = self._reply_ascii(line)
+                self.log.append((arrived, request))
+                self.received.append(request)
+                if self.reply is not None:
+                    reply = self.reply(request, reply)
                 if reply:
                     try:
                         os.write(self.master, reply)
                     except OSError:
                         return
+
+    @staticmethod
+    def is_stop(request: bytes) -> bool:
+        """Whether a framed request stops the motors (ASCII ``S``, or binary ``-D`` 0, 0)."""
+        if request.rstrip(b"\r\n").upper() == b"S":
+            return True
+        return request[:1] == bytes([_D]) and request[1:5] == b"\0\0\0\0"
+
+    def stop_times(self) -> list[float]:
+        """When each stop request arrived (``time.monotonic()``)."""
+        return [t for t, request in list(self.log) if self.is_stop(request)]
 
     @staticmethod
     def _binary_end(buf: bytes) -> int | None:

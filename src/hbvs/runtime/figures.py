@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import matplotlib
@@ -19,15 +20,23 @@ import numpy as np
 
 from hbvs.config import SimConfig, resolve_config
 from hbvs.core.errors import InputError
-from hbvs.runtime.runlog import read_log
+from hbvs.runtime.runlog import load_log
+
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        return math.nan
+    return value if math.isfinite(value) else math.nan
 
 
 def _column(log: dict[str, list[str]], name: str) -> np.ndarray:
-    """A log column as floats, ``nan`` where empty or absent."""
+    """A log column as floats, ``nan`` where empty, absent, not a number or not finite."""
     values = log.get(name)
     if values is None:
         return np.full(len(log["step"]), np.nan)
-    return np.array([float(v) if v != "" else np.nan for v in values])
+    return np.array([_number(v) for v in values], dtype=float)
 
 
 def _finish(fig: plt.Figure, path: Path) -> Path:
@@ -138,20 +147,61 @@ def plot_path(log: dict[str, list[str]], config: SimConfig, path: Path) -> Path:
     return _finish(fig, path)
 
 
-def make_figures(run_dir: Path) -> list[Path]:
-    """Draw every figure of a run folder into it; returns the files written."""
+@dataclass(frozen=True)
+class Figures:
+    """The figures drawn from a run folder, and the damaged log rows left out.
+
+    Attributes
+    ----------
+    paths : list[pathlib.Path]
+        The files written.
+    skipped : list[tuple[int, str]]
+        ``(line, why)`` of each row of ``log.csv`` left out.
+    """
+
+    paths: list[Path]
+    skipped: list[tuple[int, str]] = field(default_factory=list)
+
+
+def draw_figures(run_dir: Path) -> Figures:
+    """Draw every figure of a run folder into it from the log's valid rows.
+
+    Raises
+    ------
+    InputError
+        No ``log.csv``, or no valid step in it.
+    ConfigError
+        The folder's ``config.toml`` is not a valid configuration.
+    """
     run_dir = Path(run_dir)
     log_path = run_dir / "log.csv"
     if not log_path.is_file():
         raise InputError(f"no log.csv in {run_dir}: is it a run folder?")
-    log = read_log(log_path)
+    rows = load_log(log_path)
+    log = rows.columns
     if not log.get("step"):
-        raise InputError(f"{log_path} has no steps to plot")
+        n = len(rows.skipped)
+        damaged = f" ({n} damaged row{'s' if n != 1 else ''} left out)" if n else ""
+        raise InputError(f"{log_path} has no steps to plot{damaged}")
     config_path = run_dir / "config.toml"
     config = resolve_config(config_path if config_path.is_file() else None)
-    return [
+    paths = [
         plot_outputs(log, run_dir / "outputs.png"),
         plot_commands(log, run_dir / "commands.png"),
         plot_epipoles(log, run_dir / "epipoles.png"),
         plot_path(log, config, run_dir / "path.png"),
     ]
+    return Figures(paths, rows.skipped)
+
+
+def make_figures(run_dir: Path) -> list[Path]:
+    """Draw every figure of a run folder into it; returns the files written."""
+    return draw_figures(run_dir).paths
+
+
+def describe_skipped(skipped: list[tuple[int, str]], limit: int = 3) -> str:
+    """One line saying which log rows were left out, e.g. for ``hbvs plot``."""
+    shown = "; ".join(f"line {n}: {why}" for n, why in skipped[:limit])
+    more = f"; and {len(skipped) - limit} more" if len(skipped) > limit else ""
+    noun = "row" if len(skipped) == 1 else "rows"
+    return f"left out {len(skipped)} damaged {noun} of log.csv ({shown}{more})"

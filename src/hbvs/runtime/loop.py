@@ -7,10 +7,11 @@ arrives) and is held for one period.
 
 from __future__ import annotations
 
+import math
 import time
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import Protocol
 
@@ -19,6 +20,14 @@ from hbvs.control.base import Command, Controller, Status
 from hbvs.core.errors import InputError, RobotError, SourceEnded
 from hbvs.core.geometry import Pose
 from hbvs.core.measurement import Measurement
+from hbvs.runtime.pace import Pace
+from hbvs.runtime.shutdown import (
+    deferred_signals,
+    describe_signal,
+    interrupt_signal,
+    stop_on_signal,
+    stop_robot,
+)
 from hbvs.runtime.watchdog import Watchdog
 
 
@@ -59,8 +68,8 @@ class Drive(Protocol):
         """Drive at ``(v, w)`` for the next ``dt`` seconds."""
         ...
 
-    def stop(self) -> None:
-        """Stop the robot now."""
+    def stop(self) -> bool | None:
+        """Stop the robot now; ``True`` when the robot confirmed it, ``None`` if it cannot."""
         ...
 
     def truth(self) -> Pose | None:
@@ -88,6 +97,8 @@ class LoopTiming:
     watchdog_s : float
         In real time, the robot is stopped when no step completes for this long (a camera that
         hangs, a stalled estimator).
+    min_rate_hz : float
+        In real time, the run ends ``too slow`` when it runs slower than this (0: never).
     """
 
     period_s: float = 0.1
@@ -96,6 +107,7 @@ class LoopTiming:
     lost_timeout_s: float = 2.0
     realtime: bool = False
     watchdog_s: float = 1.0
+    min_rate_hz: float = 0.0
 
     @classmethod
     def from_config(cls, loop: LoopConfig, *, realtime: bool = False) -> LoopTiming:
@@ -106,6 +118,7 @@ class LoopTiming:
             loop.duration_s,
             loop.lost_timeout_s,
             realtime,
+            min_rate_hz=loop.min_rate_hz,
         )
 
 
@@ -117,24 +130,33 @@ class StopReason(StrEnum):
     AT_TARGET = "at target"
     """The robot was at the target at the start."""
     FAILED = "failed"
-    """The controller could not go on."""
+    """The controller could not go on (or gave a command that is not a finite number)."""
     TARGET_LOST = "target lost"
     """No valid measurement for ``lost_timeout_s``."""
     TIME_LIMIT = "time limit"
     """``duration_s`` passed."""
     INTERRUPTED = "interrupted"
-    """The user stopped the run (Ctrl-C)."""
+    """The user stopped the run: Ctrl-C, SIGTERM or SIGHUP (``RunResult.signal`` says which)."""
     CAMERA_LOST = "camera lost"
     """The image source failed."""
     ROBOT_LOST = "robot lost"
     """The link to the robot failed."""
     END_OF_FRAMES = "end of frames"
     """A recording came to its end."""
+    TOO_SLOW = "too slow"
+    """A real run fell below ``[loop] min_rate_hz``: the robot was stopped rather than shake."""
 
     @property
     def reached(self) -> bool:
         """Whether the controller ended the run at the target."""
         return self in (StopReason.CONVERGED, StopReason.AT_TARGET)
+
+    @property
+    def fault(self) -> bool:
+        """Whether a fault ended the run (the camera or the robot link was lost, the machine
+        too slow): exit 1.
+        """
+        return self in (StopReason.CAMERA_LOST, StopReason.ROBOT_LOST, StopReason.TOO_SLOW)
 
 
 @dataclass(frozen=True)
@@ -153,6 +175,16 @@ class RunResult:
         Detail for the user.
     last_command : Command or None
         The controller's last command.
+    signal : int or None
+        The stop signal that ended the run (``interrupted``), if any.
+    robot_stop : str or None
+        How the final stop went (:func:`~hbvs.runtime.shutdown.stop_robot`): ``confirmed``,
+        ``sent``, ``not confirmed`` or ``failed: ...``.
+    watchdog_stops : int
+        Times the watchdog stopped the robot during the run (a step that took longer than
+        ``watchdog_s``; the next command drove it again).
+    pace : Pace or None
+        The periods and latencies the run achieved.
     """
 
     iterations: int
@@ -160,13 +192,78 @@ class RunResult:
     stop_reason: StopReason
     message: str
     last_command: Command | None
+    signal: int | None = None
+    robot_stop: str | None = None
+    watchdog_stops: int = 0
+    pace: Pace | None = None
 
 
 _REASONS = {
     Status.CONVERGED: StopReason.CONVERGED,
     Status.AT_TARGET: StopReason.AT_TARGET,
     Status.FAILED: StopReason.FAILED,
+    Status.LOST: StopReason.TARGET_LOST,
 }
+
+
+def safe_command(
+    command: Command, limit: Callable[[float, float], tuple[float, float]]
+) -> tuple[tuple[float, float], str]:
+    """What may reach the wheels for a command: ``((v, w), problem)``.
+
+    A command that is not ``running`` gives ``(0, 0)``; a running one is limited by ``limit``
+    (the drive's wheel limit). A command that is not a finite number, before or after the limit,
+    gives ``(0, 0)`` and a ``problem`` saying so (empty otherwise).
+    """
+    if command.status is not Status.RUNNING:
+        return (0.0, 0.0), ""
+    v, w = command.v, command.w
+    if not (_finite(v) and _finite(w)):
+        return (0.0, 0.0), (
+            f"the controller gave a command that is not a finite number (v {v!r} m/s, "
+            f"w {w!r} rad/s): the robot was stopped"
+        )
+    lv, lw = limit(v, w)
+    if not (_finite(lv) and _finite(lw)):
+        return (0.0, 0.0), (
+            f"the wheel limit turned (v {v!r}, w {w!r}) into ({lv!r}, {lw!r}), not finite: "
+            "the robot was stopped"
+        )
+    return (float(lv), float(lw)), ""
+
+
+def controller_command(controller: Controller, m: Measurement) -> Command:
+    """``controller.update(m)``; a controller that cannot compute a number from the measurement
+    (an overflow, a division by zero, a math domain error) gives a ``failed`` stop saying so.
+    """
+    try:
+        return controller.update(m)
+    except (ArithmeticError, ValueError) as exc:
+        return Command.stop(
+            Status.FAILED,
+            f"the controller could not compute a command from this measurement "
+            f"({type(exc).__name__}: {exc}): the robot was stopped",
+        )
+
+
+def _finite(x: object) -> bool:
+    try:
+        return math.isfinite(x)  # type: ignore[arg-type]
+    except TypeError:
+        return False
+
+
+@dataclass
+class _State:
+    """What the loop carries from step to step."""
+
+    pending: deque[tuple[float, float]]
+    k: int = 0
+    steps: int = 0  # steps whose measurement reached the controller (and the log)
+    t: float = 0.0
+    command: Command | None = None
+    lost_since: float | None = None
+    pace: Pace = field(default_factory=Pace)
 
 
 def run_loop(
@@ -179,73 +276,100 @@ def run_loop(
 ) -> RunResult:
     """Run until the controller ends the run, the target is lost, or time runs out.
 
-    The drive is stopped however the loop ends, including on an exception (which propagates)
-    and on Ctrl-C (which ends the run with ``interrupted``).
+    The drive is stopped however the loop ends (:func:`~hbvs.runtime.shutdown.stop_robot`),
+    including on an exception (which propagates) and on Ctrl-C, SIGTERM or SIGHUP (which end the
+    run with ``interrupted`` and the signal). Under a
+    :class:`~hbvs.runtime.shutdown.SignalGuard` a stop signal also stops the drive at once,
+    from another thread. Every command that reaches the drive is finite and within its limit.
     """
-    dt = timing.period_s
-    pending: deque[tuple[float, float]] = deque([(0.0, 0.0)] * timing.delay_samples)
-    lost_since: float | None = None
-    command: Command | None = None
-    k, t = 0, 0.0
+    state = _State(deque([(0.0, 0.0)] * timing.delay_samples))
+    state.pace = Pace(timing.min_rate_hz if timing.realtime else 0.0)
     t0 = time.monotonic()
-    dog = Watchdog(timing.watchdog_s, drive.stop) if timing.realtime else None
+    dog = Watchdog(timing.watchdog_s, lambda: stop_robot(drive)) if timing.realtime else None
+    result: RunResult | None = None
+    with stop_on_signal(drive):
+        try:
+            while result is None:
+                result = _step(state, sensor, controller, drive, timing, log, on_step, dog, t0)
+        except KeyboardInterrupt as exc:
+            signum = interrupt_signal(exc)
+            message = f"interrupted by {describe_signal(signum)}"
+            result = RunResult(
+                state.steps, state.t, StopReason.INTERRUPTED, message, state.command, signum
+            )
+        finally:
+            with deferred_signals():  # the stop is sent whole; a signal now is raised after it
+                if dog is not None:
+                    dog.close()
+                stopped = stop_robot(drive)
+    watchdog_stops = dog.fires if dog else 0
+    return replace(result, robot_stop=stopped, watchdog_stops=watchdog_stops, pace=state.pace)
+
+
+def _step(
+    s: _State,
+    sensor: Sensor,
+    controller: Controller,
+    drive: Drive,
+    timing: LoopTiming,
+    log: StepLog | None,
+    on_step: Callable[[int, float, Command], None] | None,
+    dog: Watchdog | None,
+    t0: float,
+) -> RunResult | None:
+    """One step of the loop; the result that ends the run, or ``None`` to go on."""
+    dt = timing.period_s
+    s.t = t = time.monotonic() - t0 if timing.realtime else s.k * dt
+    if t > timing.duration_s + 1e-9:
+        message = f"no convergence within {timing.duration_s:g} s"
+        return RunResult(s.k, t - dt, StopReason.TIME_LIMIT, message, s.command)
+    t_sense = time.perf_counter()
     try:
-        while True:
-            t = time.monotonic() - t0 if timing.realtime else k * dt
-            if t > timing.duration_s + 1e-9:
-                return RunResult(
-                    k,
-                    t - dt,
-                    StopReason.TIME_LIMIT,
-                    f"no convergence within {timing.duration_s:g} s",
-                    command,
-                )
-            t_sense = time.perf_counter()
-            try:
-                m = sensor.measure(t)
-            except SourceEnded as exc:
-                return RunResult(k, t, StopReason.END_OF_FRAMES, str(exc), command)
-            except InputError as exc:
-                return RunResult(k, t, StopReason.CAMERA_LOST, f"camera lost: {exc}", command)
-            t_control = time.perf_counter()
-            command = controller.update(m)
-            t_done = time.perf_counter()
-            moving = command.status is Status.RUNNING
-            commanded = drive.limit(command.v, command.w) if moving else (0.0, 0.0)
-            pending.append(commanded)
-            applied = pending.popleft()
-            if not moving:
-                pending = deque([(0.0, 0.0)] * timing.delay_samples)
-                applied = (0.0, 0.0)
-            if log is not None:
-                spent = {"sense": t_control - t_sense, "control": t_done - t_control}
-                log.record(k, t, drive.truth(), m, command, commanded, applied, spent)
-            if on_step is not None:
-                on_step(k, t, command)
-            if command.status.terminal:
-                drive.stop()
-                return RunResult(k + 1, t, _REASONS[command.status], command.message, command)
-            lost_since = None if m.valid else (t if lost_since is None else lost_since)
-            if lost_since is not None and t - lost_since >= timing.lost_timeout_s:
-                drive.stop()
-                return RunResult(
-                    k + 1,
-                    t,
-                    StopReason.TARGET_LOST,
-                    f"no valid measurement for {t - lost_since:.3g} s: {m.reason}",
-                    command,
-                )
-            try:
-                drive.apply(*applied, dt)
-            except RobotError as exc:
-                return RunResult(k + 1, t, StopReason.ROBOT_LOST, str(exc), command)
-            if dog is not None:
-                dog.kick()
-                time.sleep(max(0.0, t0 + (k + 1) * dt - time.monotonic()))
-            k += 1
-    except KeyboardInterrupt:
-        return RunResult(k, t, StopReason.INTERRUPTED, "interrupted by the user (Ctrl-C)", command)
-    finally:
-        if dog is not None:
-            dog.close()
-        drive.stop()
+        m = sensor.measure(t)
+    except SourceEnded as exc:
+        return RunResult(s.k, t, StopReason.END_OF_FRAMES, str(exc), s.command)
+    except InputError as exc:
+        return RunResult(s.k, t, StopReason.CAMERA_LOST, f"camera lost: {exc}", s.command)
+    if timing.delay_samples:  # the command of this image acts that many samples later
+        m = m.with_latency(m.latency_s + timing.delay_samples * dt)
+    if slow := s.pace.step(t, m.latency_s):
+        return RunResult(s.k, t, StopReason.TOO_SLOW, slow, s.command)
+    t_control = time.perf_counter()
+    command = s.command = controller_command(controller, m)
+    s.steps = s.k + 1
+    t_done = time.perf_counter()
+    commanded, problem = safe_command(command, drive.limit)
+    s.pending.append(commanded)
+    applied = s.pending.popleft()
+    if command.status is not Status.RUNNING or problem:
+        s.pending = deque([(0.0, 0.0)] * timing.delay_samples)
+        applied = (0.0, 0.0)
+    if log is not None:
+        spent = {"sense": t_control - t_sense, "control": t_done - t_control}
+        log.record(s.k, t, drive.truth(), m, command, commanded, applied, spent)
+    if on_step is not None:
+        on_step(s.k, t, command)
+    if problem:
+        return RunResult(s.k + 1, t, StopReason.FAILED, problem, command)
+    if command.status.terminal:
+        return RunResult(s.k + 1, t, _REASONS[command.status], command.message, command)
+    # the loss timer runs while the controller holds for want of a measurement (a controller
+    # that searches keeps the run alive and ends it itself, with Status.LOST)
+    holding = not m.valid and command.status is Status.HOLD
+    s.lost_since = (t if s.lost_since is None else s.lost_since) if holding else None
+    if s.lost_since is not None and t - s.lost_since >= timing.lost_timeout_s:
+        message = f"no valid measurement for {t - s.lost_since:.3g} s: {m.reason}"
+        return RunResult(s.k + 1, t, StopReason.TARGET_LOST, message, command)
+    try:
+        drive.apply(*applied, dt)
+    except RobotError as exc:
+        return RunResult(s.k + 1, t, StopReason.ROBOT_LOST, str(exc), command)
+    s.k += 1
+    if dog is not None:
+        wait = max(0.0, t0 + s.k * dt - time.monotonic())
+        if applied == (0.0, 0.0):
+            dog.disarm()  # standing still: nothing to watch
+        else:
+            dog.kick(grace_s=wait)
+        time.sleep(wait)
+    return None

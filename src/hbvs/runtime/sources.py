@@ -2,13 +2,15 @@
 e-puck's own camera; and a capture thread that always hands out the freshest frame.
 
 Every source has ``read() -> (t, image)`` (``t`` in seconds, the source's clock) and
-``close()``; ``read`` raises :class:`~hbvs.core.errors.InputError` when the source is finished
-or lost.
+``close()``; ``read`` raises :class:`~hbvs.core.errors.SourceEnded` at the end of a recording
+and :class:`~hbvs.core.errors.InputError` when the source is lost. Cameras, files, pipes and
+streams open with a timeout (:data:`OPEN_TIMEOUT_S`).
 """
 
 from __future__ import annotations
 
 import csv
+import math
 import threading
 import time
 from pathlib import Path
@@ -17,7 +19,7 @@ from typing import Protocol
 import cv2
 import numpy as np
 
-from hbvs.core.errors import InputError
+from hbvs.core.errors import InputError, SourceEnded
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm")
 
@@ -34,25 +36,70 @@ class Source(Protocol):
         ...
 
 
+#: Seconds a camera, file, pipe or stream has to open, and (streams) to deliver a frame.
+OPEN_TIMEOUT_S = 10.0
+#: Most frames a recording's ``timestamps.csv`` may list.
+MAX_FRAMES = 1_000_000
+#: Largest ``timestamps.csv`` read, bytes (about 40 bytes a frame).
+MAX_TIMESTAMPS_BYTES = 64 * 1024 * 1024
+
+
+def _open_capture(spec: str, timeout_s: float) -> cv2.VideoCapture:
+    """``cv2.VideoCapture(spec)`` that gives up after ``timeout_s`` (a pipe with no writer, a
+    stream that never answers): the open runs in a helper thread, which is left behind, blocked,
+    when it does not return in time (it cannot hold the process open).
+    """
+    target: int | str = int(spec) if spec.isdigit() else spec
+    backend = cv2.CAP_GSTREAMER if "!" in spec else cv2.CAP_ANY
+    ms = int(timeout_s * 1000)
+    params = [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, ms, cv2.CAP_PROP_READ_TIMEOUT_MSEC, ms]
+    box: list[cv2.VideoCapture] = []
+
+    def open_it() -> None:
+        level = cv2.utils.logging.getLogLevel()
+        cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+        try:
+            box.append(cv2.VideoCapture(target, backend, params))
+        except cv2.error:
+            pass
+        finally:
+            cv2.utils.logging.setLogLevel(level)
+
+    worker = threading.Thread(target=open_it, name="camera-open", daemon=True)
+    worker.start()
+    worker.join(timeout_s)
+    if worker.is_alive():
+        raise InputError(
+            f"the camera {spec!r} did not open within {timeout_s:g} s (a pipe nobody writes to, "
+            "or a stream that does not answer?)"
+        )
+    if not box or not box[0].isOpened():
+        raise InputError(
+            f"cannot open the camera {spec!r}: check the device index, file, URL or pipeline"
+        )
+    return box[0]
+
+
 class VideoCaptureSource:
     """Any OpenCV ``VideoCapture`` spec: a device index (``"0"``), a file, a URL (MJPEG over
-    HTTP, RTSP) or a GStreamer pipeline.
+    HTTP, RTSP) or a GStreamer pipeline. Opening gives up after ``timeout_s`` (default
+    :data:`OPEN_TIMEOUT_S`); network streams also give up on a frame after that long.
 
     Raises
     ------
     InputError
-        The capture cannot be opened.
+        The capture cannot be opened, or does not open in time.
     """
 
-    def __init__(self, spec: str, width: int | None = None, height: int | None = None) -> None:
+    def __init__(
+        self,
+        spec: str,
+        width: int | None = None,
+        height: int | None = None,
+        timeout_s: float | None = None,
+    ) -> None:
         self.spec = spec
-        target: int | str = int(spec) if spec.isdigit() else spec
-        backend = cv2.CAP_GSTREAMER if "!" in spec else cv2.CAP_ANY
-        self.cap = cv2.VideoCapture(target, backend)
-        if not self.cap.isOpened():
-            raise InputError(
-                f"cannot open the camera {spec!r}: check the device index, file, URL or pipeline"
-            )
+        self.cap = _open_capture(spec, OPEN_TIMEOUT_S if timeout_s is None else timeout_s)
         if width:
             self.cap.set(cv2.CAP_PROP_FRAME_WIDTH, width)
         if height:
@@ -71,54 +118,127 @@ class VideoCaptureSource:
         self.cap.release()
 
 
+def _frame_path(folder: Path, name: str, stamps: Path, line: int) -> Path:
+    """A frame listed in ``timestamps.csv``: a file name inside the recording's folder."""
+    if not name or Path(name).is_absolute() or ".." in Path(name).parts or "\0" in name:
+        raise InputError(f"{stamps} line {line}: {name!r:.60} is not a file name inside {folder}")
+    return folder / name
+
+
+def _read_timestamps(folder: Path, stamps: Path) -> list[tuple[float, Path]]:
+    if stamps.stat().st_size > MAX_TIMESTAMPS_BYTES:
+        raise InputError(f"{stamps} is larger than {MAX_TIMESTAMPS_BYTES >> 20} MB")
+    try:
+        with stamps.open(newline="", encoding="utf-8") as f:
+            reader = csv.DictReader(f)
+            if reader.fieldnames is None or not {"file", "t_s"} <= set(reader.fieldnames):
+                raise InputError(f"{stamps} needs the columns file,t_s")
+            frames = []
+            for row in reader:
+                if len(frames) >= MAX_FRAMES:
+                    raise InputError(f"{stamps} lists more than {MAX_FRAMES:,} frames")
+                line = reader.line_num
+                try:
+                    t = float(row["t_s"] or "")
+                except (TypeError, ValueError):
+                    raise InputError(f"{stamps} line {line}: t_s is not a number") from None
+                if not math.isfinite(t):
+                    raise InputError(f"{stamps} line {line}: t_s is {row['t_s']}, not finite")
+                frames.append((t, _frame_path(folder, row["file"] or "", stamps, line)))
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise InputError(f"{stamps} is not a readable CSV file ({exc})") from None
+    return frames
+
+
+class BadFrame(InputError):
+    """A recorded frame is missing or cannot be decoded (a fault of the recording)."""
+
+
 class FolderSource:
     """Frames recorded in a folder, in name order, with times from ``timestamps.csv``
-    (columns ``file,t_s``) when present, else ``index / rate_hz``.
+    (columns ``file,t_s``, file names inside the folder) when present, else ``index / rate_hz``.
+
+    After the last frame :meth:`read` raises :class:`~hbvs.core.errors.SourceEnded` (the run
+    ends with ``end of frames``). A listed frame that is missing, empty or cannot be decoded is
+    a bad frame: with ``skip_bad`` it is left out, and its name added to :attr:`skipped`;
+    without (the default) :meth:`read` raises :class:`BadFrame` naming it. Frames that are
+    missing are found when the folder is opened, before any work starts.
+
+    Raises
+    ------
+    InputError
+        No such folder, a malformed ``timestamps.csv``, no frames, or (without ``skip_bad``) a
+        listed frame that is not a file.
     """
 
-    def __init__(self, folder: Path, rate_hz: float = 10.0) -> None:
+    def __init__(self, folder: Path, rate_hz: float = 10.0, skip_bad: bool = False) -> None:
         self.folder = Path(folder)
+        self.skip_bad = skip_bad
+        self.skipped: list[str] = []
+        self.error: str | None = None  # why the recording ended early, without skip_bad
         if not self.folder.is_dir():
             raise InputError(f"frame folder not found: {self.folder}")
         stamps = self.folder / "timestamps.csv"
         if stamps.is_file():
-            with stamps.open(newline="", encoding="utf-8") as f:
-                rows = list(csv.DictReader(f))
-            try:
-                self.frames = [(float(r["t_s"]), self.folder / r["file"]) for r in rows]
-            except (KeyError, ValueError):
-                raise InputError(f"{stamps} needs the columns file,t_s") from None
+            self.frames = _read_timestamps(self.folder, stamps)
         else:
             files = sorted(p for p in self.folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
             self.frames = [(k / rate_hz, p) for k, p in enumerate(files)]
         if not self.frames:
             raise InputError(f"no images in {self.folder}")
+        for _, path in self.frames:
+            if not path.is_file() or path.stat().st_size == 0:
+                self._bad(path, "missing" if not path.exists() else "not a file or empty")
         self._next = 0
+
+    def _bad(self, path: Path, why: str) -> None:
+        if not self.skip_bad:
+            self.error = (
+                f"recorded frame {path.name} is {why}: fix the recording or add "
+                "--skip-bad-frames to leave such frames out"
+            )
+            raise BadFrame(self.error)
+        if path.name not in self.skipped:
+            self.skipped.append(path.name)
 
     def __len__(self) -> int:
         return len(self.frames)
 
     def read(self) -> tuple[float, np.ndarray]:
-        """The next recorded frame; :class:`InputError` at the end."""
+        """The next good recorded frame; :class:`SourceEnded` after the last one."""
         from hbvs.core.imageio import read_image
 
-        if self._next >= len(self.frames):
-            raise InputError("end of the recorded frames")
-        t, path = self.frames[self._next]
-        self._next += 1
-        return t, read_image(path)
+        while self._next < len(self.frames):
+            t, path = self.frames[self._next]
+            self._next += 1
+            if path.name in self.skipped:
+                continue
+            try:
+                return t, read_image(path)
+            except InputError as exc:
+                self._bad(path, f"unreadable ({exc})")
+        raise SourceEnded(f"end of the recorded frames ({len(self.frames)} in {self.folder})")
 
     def close(self) -> None:
         """Nothing to release."""
 
 
 class FrameRecorder:
-    """Write frames to a folder with ``timestamps.csv``, as :class:`FolderSource` reads them."""
+    """Write frames to a folder with ``timestamps.csv``, as :class:`FolderSource` reads them.
+
+    Raises
+    ------
+    InputError
+        The folder cannot be created, or a frame cannot be written.
+    """
 
     def __init__(self, folder: Path) -> None:
         self.folder = Path(folder)
-        self.folder.mkdir(parents=True, exist_ok=True)
-        self._f = (self.folder / "timestamps.csv").open("w", newline="", encoding="utf-8")
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            self._f = (self.folder / "timestamps.csv").open("w", newline="", encoding="utf-8")
+        except OSError as exc:
+            raise InputError(f"cannot record frames in {self.folder}: {exc.strerror}") from None
         self._w = csv.writer(self._f)
         self._w.writerow(["file", "t_s"])
         self.count = 0
@@ -126,7 +246,8 @@ class FrameRecorder:
     def write(self, t: float, image: np.ndarray) -> None:
         """Save one frame (PNG, lossless)."""
         name = f"frame_{self.count:06d}.png"
-        cv2.imwrite(str(self.folder / name), image)
+        if not cv2.imwrite(str(self.folder / name), image):
+            raise InputError(f"cannot write the recorded frame {self.folder / name}")
         self._w.writerow([name, f"{t:.6f}"])
         self._f.flush()
         self.count += 1
@@ -137,7 +258,9 @@ class FrameRecorder:
 
 
 class EpuckCameraSource:
-    """The e-puck's own camera over its serial link (binary ``-I``, RGB565, <= 4056 bytes)."""
+    """The e-puck's own camera over the link ``--robot`` opened: serial (binary ``-I``, RGB565,
+    <= 4056 bytes) or the e-puck2's WiFi stream (160x120 colour frames).
+    """
 
     def __init__(self, link: object) -> None:
         self.link = link
@@ -171,6 +294,9 @@ class LatestFrame:
         self.timeout = timeout
         self._cond = threading.Condition()
         self._frame: tuple[float, np.ndarray] | None = None
+        self._arrival = 0.0
+        #: ``time.monotonic()`` when the frame :meth:`read` last returned reached this process.
+        self.arrived_s = 0.0
         self._seq = 0
         self._taken = 0
         self.dropped = 0
@@ -192,6 +318,7 @@ class LatestFrame:
                 if self._seq > self._taken:
                     self.dropped += 1
                 self._frame = frame
+                self._arrival = time.monotonic()
                 self._seq += 1
                 self._cond.notify_all()
 
@@ -203,7 +330,10 @@ class LatestFrame:
             )
             if self._seq > self._taken and self._frame is not None:
                 self._taken = self._seq
+                self.arrived_s = self._arrival
                 return self._frame
+            if isinstance(self._error, InputError):  # SourceEnded stays an end, not a loss
+                raise type(self._error)(str(self._error))
             if self._error is not None:
                 raise InputError(str(self._error))
             if not ok:
@@ -220,10 +350,19 @@ class LatestFrame:
 def open_camera(spec: str, link: object | None = None) -> Source:
     """A source from a spec: ``epuck`` (the robot's camera, needs its link), ``ros2:TOPIC``
     (a ROS 2 image topic), a folder of frames, or anything OpenCV's ``VideoCapture`` opens.
+
+    Raises
+    ------
+    InputError
+        An empty spec, or a camera that cannot be opened (in time).
     """
+    if not spec.strip() or "\0" in spec:
+        raise InputError(f"--camera {spec!r} names no camera: give an index, file, URL or folder")
     if spec == "epuck":
         if link is None:
-            raise InputError("--camera epuck needs an e-puck robot (--robot epuck:PORT)")
+            raise InputError(
+                "--camera epuck needs an e-puck robot (--robot epuck:PORT or epuck2:HOST)"
+            )
         return EpuckCameraSource(link)
     if spec.startswith("ros2:"):
         from hbvs.robot.ros2 import Ros2ImageSource
@@ -244,6 +383,6 @@ def open_live_camera(spec: str, link: object | None = None, fresh: bool = True) 
     is off, or the source is a folder of frames) a capture thread handing out the freshest frame.
     """
     src = open_camera(spec, link)
-    if spec == "epuck" and link is not None:
-        link.set_camera(*EPUCK_WINDOW)  # type: ignore[attr-defined]
+    if spec == "epuck" and hasattr(link, "set_camera"):  # the e-puck2 WiFi link has none
+        link.set_camera(*EPUCK_WINDOW)
     return src if isinstance(src, FolderSource) or not fresh else LatestFrame(src)

@@ -9,6 +9,7 @@ from hbvs.config import SimConfig
 from hbvs.control.base import Controller
 from hbvs.core.measurement import Measurement
 from hbvs.runtime.loop import RunResult
+from hbvs.runtime.shutdown import signal_name
 
 
 def run_summary(
@@ -20,6 +21,11 @@ def run_summary(
     clock: str = "run",
 ) -> dict[str, Any]:
     """What every run's summary holds: how it ended, the controller's state, the timing.
+
+    ``stop_reason`` and ``message`` say how the run ended, ``signal`` which stop signal ended it
+    (``SIGINT``, ``SIGTERM``, ``SIGHUP``; ``null`` otherwise) and ``robot_stop`` how the final
+    stop went (``confirmed``, ``sent``, ``not confirmed`` or ``failed: ...``), ``watchdog_stops``
+    how often the watchdog stopped the robot during the run.
 
     Parameters
     ----------
@@ -39,11 +45,15 @@ def run_summary(
         "converged": result.stop_reason.reached,
         "stop_reason": result.stop_reason.value,
         "message": result.message,
+        "signal": signal_name(result.signal) if result.signal is not None else None,
+        "robot_stop": result.robot_stop,
+        "watchdog_stops": result.watchdog_stops,
         "controller": config.controller.resolved,
         "case": state["case"],
         "iterations": result.iterations,
         f"{clock}_time_s": result.t_end_s,
         "rate_hz": config.loop.rate_hz,
+        **(result.pace.summary() if result.pace is not None else {}),
         "reversals": state["reversals"],
         "wall_time_s": wall_s,
     }

@@ -17,6 +17,7 @@ from hbvs.core.imageio import read_image
 from hbvs.runtime.loop import Sensor
 from hbvs.sim.model import ModelSensor
 from hbvs.sim.render import Renderer, SensorEffects
+from hbvs.sim.room import room_planes, room_points
 from hbvs.sim.scene import (
     Scene,
     TexturedPlane,
@@ -110,7 +111,8 @@ def build_scene(config: SimConfig) -> SimScene:
         plane = wall_plane(
             wall, add_rig(texture, plane.ppm, rp.cols, rp.rows, rp.square_m, centre_px)
         )
-    return SimScene(Scene((plane,), sc.background), plane, rig_points(config))
+    room = room_planes(sc.room, wall) if sc.room.enabled else ()
+    return SimScene(Scene((plane, *room), sc.background), plane, rig_points(config))
 
 
 def build_sensor(
@@ -138,7 +140,7 @@ def build_sensor(
         points = sample_wall_points(
             wall.width_m, wall.height_m, wall.centre, wall.horizontal_axis, config.points.count, rng
         )
-        return PointsSensor(
+        sensor = PointsSensor(
             world,
             points,
             Interpreter(world.camera, config.vision, rig),
@@ -149,6 +151,10 @@ def build_sensor(
             rng,
             corners_3d,
         )
+        room = config.scene.room
+        if room.enabled:
+            sensor.distract(room_points(room, wall, 200, rng), room.false_matches)
+        return sensor
     sim_scene = sim_scene or build_scene(config)
     renderer = Renderer(sim_scene.scene, world.camera, sensor_effects(config.sensor), rng)
     if config.scene.target_image:

@@ -19,6 +19,9 @@ from hbvs.core.measurement import Measurement
 from hbvs.sim.world import World, visibility_problem
 from hbvs.vision.homography import fit_homography_dlt
 
+#: Share of the target image that must be in view for the model fidelity to measure it.
+MIN_VISIBLE_FRACTION = 0.1
+
 
 class ModelSensor:
     """Measurements computed from the world's true pose, without images.
@@ -53,6 +56,17 @@ class ModelSensor:
         wall = world.wall
         self._normal_ratio = float(wall.normal[0] / wall.normal[2])
 
+    def visible_fraction(self, H: np.ndarray) -> float:
+        """Share of a 9 x 7 grid over the target image that ``H`` maps into the current image."""
+        cam = self.world.camera
+        u, v = np.meshgrid(np.linspace(0, cam.width - 1, 9), np.linspace(0, cam.height - 1, 7))
+        grid = np.column_stack([u.ravel(), v.ravel()])
+        hom = np.column_stack([grid, np.ones(len(grid))]) @ H.T
+        front = hom[:, 2] > 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            pix = hom[:, :2] / hom[:, 2:3]
+        return float(np.mean(front & cam.contains(np.nan_to_num(pix, nan=-1.0))))
+
     def measure(self, t: float) -> Measurement:
         """The measurement at the world's current pose, stamped ``t``."""
         world = self.world
@@ -60,6 +74,8 @@ class ModelSensor:
         if problem := visibility_problem(pose, world.wall):
             return Measurement.invalid(t, problem)
         H = world.homography()
+        if (seen := self.visible_fraction(H)) < MIN_VISIBLE_FRACTION:
+            return Measurement.invalid(t, f"the target is out of view ({seen:.0%} of it visible)")
         if self.homography_noise_px > 0.0:
             corners = cam.corners()
             noisy = transfer_points(H, corners)

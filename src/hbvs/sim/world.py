@@ -107,18 +107,27 @@ class World:
 class SimDrive:
     """The simulator's drive: the unicycle moves the world's pose, within wheel limits.
 
+    With ``whole_steps`` the wheels behave as the e-puck's stepper motors do: the speed each
+    wheel is sent is a whole number of steps per second (the firmware's ``D`` command takes
+    integers), and a wheel advances in whole steps, so a slow command moves nothing for a while
+    and then one step at once.
+
     Parameters
     ----------
     world : World
         The world whose pose the drive moves.
     robot : DiffDrive
         Wheel geometry and limits.
+    whole_steps : bool
+        Quantise the wheels to whole motor steps (default: continuous wheels).
     """
 
-    def __init__(self, world: World, robot: DiffDrive) -> None:
+    def __init__(self, world: World, robot: DiffDrive, whole_steps: bool = False) -> None:
         self.world = world
         self.robot = robot
+        self.whole_steps = whole_steps
         self.stopped = False
+        self._owed = (0.0, 0.0)  # fractions of a step each wheel has been commanded, not moved
 
     def limit(self, v: float, w: float) -> tuple[float, float]:
         """The command the wheels can carry out (curvature kept)."""
@@ -126,13 +135,25 @@ class SimDrive:
 
     def apply(self, v: float, w: float, dt: float) -> None:
         """Drive at ``(v, w)`` for ``dt`` seconds (exact arc)."""
+        if self.whole_steps and dt > 0:
+            v, w = self._stepped(v, w, dt)
         self.world.pose = integrate_unicycle(self.world.pose, v, w, dt)
         self.world.t += dt
         self.stopped = v == 0.0 and w == 0.0
 
+    def _stepped(self, v: float, w: float, dt: float) -> tuple[float, float]:
+        """The body velocity of the whole steps the wheels make in ``dt`` at ``(v, w)``."""
+        rates = (round(r) for r in self.robot.to_steps(v, w))
+        owed = [o + r * dt for o, r in zip(self._owed, rates, strict=True)]
+        # a whole step once a wheel is owed one (rounding error in the sum is not a step short)
+        moved = [float(math.trunc(o + math.copysign(1e-9, o))) for o in owed]
+        self._owed = (owed[0] - moved[0], owed[1] - moved[1])
+        return self.robot.from_steps(moved[0] / dt, moved[1] / dt)
+
     def stop(self) -> None:
-        """Stop the robot."""
+        """Stop the robot (a stopped stepper keeps no fraction of a step)."""
         self.stopped = True
+        self._owed = (0.0, 0.0)
 
     def truth(self) -> Pose:
         """The true pose, for the log."""

@@ -1,0 +1,61 @@
+"""The simulator's drive: exact unicycle, and stepper wheels that move in whole steps."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from hbvs.core.camera import Camera
+from hbvs.core.geometry import Pose
+from hbvs.robot.diffdrive import DiffDrive
+from hbvs.sim.world import SimDrive, Wall, World
+
+CAMERA = Camera.from_fov(640, 480, 60.0)
+
+
+def _drive(whole_steps):
+    world = World(CAMERA, Wall(0.5), Pose(0.0, -0.3, 0.0))
+    return world, SimDrive(world, DiffDrive(), whole_steps)
+
+
+def test_continuous_wheels_move_exactly_as_commanded():
+    world, drive = _drive(False)
+    drive.apply(0.001, 0.0, 0.1)
+    assert world.pose.z == pytest.approx(-0.3 + 1e-4, abs=1e-15)
+
+
+def test_stepper_wheels_round_the_rate_and_move_whole_steps():
+    world, drive = _drive(True)
+    step = DiffDrive().metres_per_step
+    # 0.3 steps/s rounds to 0: nothing moves, however long
+    for _ in range(50):
+        drive.apply(0.3 * step, 0.0, 0.1)
+    assert world.pose.z == -0.3
+    # 1 step/s for 0.1 s periods: one whole step every tenth period
+    z = []
+    for _ in range(30):
+        drive.apply(1.0 * step, 0.0, 0.1)
+        z.append(world.pose.z)
+    moved = [round((b - a) / step) for a, b in zip([-0.3, *z[:-1]], z, strict=True)]
+    assert moved.count(1) == 3 and set(moved) == {0, 1}
+    assert world.pose.z == pytest.approx(-0.3 + 3 * step)
+
+
+def test_a_turn_in_whole_steps_turns_by_whole_steps_over_the_axle():
+    world, drive = _drive(True)
+    robot = DiffDrive()
+    w = 2 * 3 * robot.metres_per_step / robot.axle_m  # 3 steps/s on each wheel, opposite
+    drive.apply(0.0, w, 1.0)
+    assert world.pose.phi == pytest.approx(6 * robot.metres_per_step / robot.axle_m)
+    assert math.degrees(robot.metres_per_step / robot.axle_m) == pytest.approx(0.139, abs=1e-3)
+
+
+def test_stop_drops_the_fraction_of_a_step():
+    world, drive = _drive(True)
+    step = DiffDrive().metres_per_step
+    for _ in range(9):
+        drive.apply(step, 0.0, 0.1)  # 0.9 of a step owed
+    drive.stop()
+    drive.apply(step, 0.0, 0.1)
+    assert world.pose.z == -0.3
