@@ -427,7 +427,7 @@ CALIBRATE = [
     ),
     case(
         "calibrate-failure-keeps-old-file",
-        f"calibrate {V1} {V1} {V1} --board 9x6 --square 0.025 --out camera.yaml",
+        f"calibrate {V1} {V1} {V1} --board 9x6 --square 0.025 --out camera.yaml --overwrite",
         1,
         "distinct",
     ),
@@ -929,6 +929,67 @@ RUN_CASES = [
     case("run-out-empty-path", [*shlex.split(RUN), "--out", ""], 2, "empty"),
 ]
 
+# -- outputs that collide or exist, values of the wrong type (a new user's trial) -------------
+
+
+def existing(name: str) -> Callable[[Path], Path]:
+    return lambda ws: write(ws / name, b"a file the user owns")
+
+
+LATER = [
+    case(
+        "simulate-rerun-is-out",
+        SIM.replace("--out out", "--out r.rrd") + "--rerun r.rrd",
+        1,
+        "is also the run folder",
+    ),
+    case(
+        "simulate-video-is-out",
+        SIM.replace("--out out", "--out v.mp4") + "--video v.mp4",
+        1,
+        "is also the run folder",
+    ),
+    case("simulate-video-exists", SIM + "--video old.mp4", 1, "--overwrite", existing("old.mp4")),
+    case("estimate-draw-exists", EST + "--draw m.png", 1, "--overwrite", existing("m.png")),
+    case("calibrate-out-exists", CAL + "--out c.yaml", 1, "--overwrite", existing("c.yaml")),
+    case(
+        "capture-out-exists",
+        CT + "--camera current.png --out t.png",
+        1,
+        "--overwrite",
+        existing("t.png"),
+    ),
+    case("sweep-scheduler-no-port", SW + "--samples 2 --scheduler nonsense", 1, "tcp://host"),
+    case(
+        "simulate-config-bool-rate",
+        SIM + "--config b.toml",
+        1,
+        "loop.rate_hz: must be a number",
+        lambda ws: write(ws / "b.toml", "[loop]\nrate_hz = true\n"),
+    ),
+    case(
+        "simulate-config-text-rate",
+        SIM + "--config b.toml",
+        1,
+        "loop.rate_hz: must be a number",
+        lambda ws: write(ws / "b.toml", '[loop]\nrate_hz = "10"\n'),
+    ),
+    case(
+        "simulate-config-text-switch",
+        SIM + "--config b.toml",
+        1,
+        "controller.search.enabled: must be true or false",
+        lambda ws: write(ws / "b.toml", '[controller.search]\nenabled = "no"\n'),
+    ),
+    case(
+        "simulate-config-number-switch",
+        SIM + "--config b.toml",
+        1,
+        "scene.rig: must be true",
+        lambda ws: write(ws / "b.toml", "[scene]\nrig = 1\n"),
+    ),
+]
+
 ALL: list[Case] = [
     *SIMULATE,
     *ESTIMATE,
@@ -940,4 +1001,5 @@ ALL: list[Case] = [
     *CONFIG,
     *PLOT,
     *RUN_CASES,
+    *LATER,
 ]

@@ -6,7 +6,7 @@ import argparse
 import json
 from typing import Any
 
-from hbvs.cli.common import path_arg, positive
+from hbvs.cli.common import FILE_OVERWRITE_HELP, path_arg, positive
 
 #: Most inner corners along a side of the board.
 MAX_BOARD_CORNERS = 100
@@ -61,6 +61,7 @@ def add_parser(sub: Any) -> None:
     cal.add_argument("--format", choices=["opencv", "ros"], default="opencv")
     cal.add_argument("--fix-aspect", action="store_true", help="keep fx / fy = 1")
     cal.add_argument("--json", action="store_true", help="print JSON")
+    cal.add_argument("--overwrite", action="store_true", help=FILE_OVERWRITE_HELP)
     cal.set_defaults(func=run)
 
 
@@ -71,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     from hbvs.vision.calibrate import calibrate
 
     suffixes = CALIBRATION_OUT_SUFFIXES[args.format]
-    output_file(args.out, "--out", suffixes, inputs=args.images)  # before any work
+    output_file(args.out, "--out", suffixes, inputs=args.images, overwrite=args.overwrite)
     result = calibrate(args.images, args.board, args.square, fix_aspect=args.fix_aspect)
     save_camera(result.camera, args.out, args.format, {"avg_reprojection_error": result.rms_px})
     cam = result.camera

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from hbvs.cli.common import non_negative, path_arg, positive
+from hbvs.cli.common import FILE_OVERWRITE_HELP, non_negative, path_arg, positive
 
 
 def add_parser(sub: Any) -> None:
@@ -22,6 +22,7 @@ def add_parser(sub: Any) -> None:
     ct.add_argument(
         "--skip", type=non_negative(int, most=1000), default=5, help="frames to let settle"
     )
+    ct.add_argument("--overwrite", action="store_true", help=FILE_OVERWRITE_HELP)
     ct.set_defaults(func=run)
 
 
@@ -41,6 +42,7 @@ def run(args: argparse.Namespace) -> int:
         IMAGE_OUT_SUFFIXES,
         inputs=[camera] if camera is not None and camera.is_file() else [],
         folders=[camera] if camera is not None and camera.is_dir() else [],
+        overwrite=args.overwrite,
     )
     source = open_live_camera(args.camera, fresh=False)
     try:

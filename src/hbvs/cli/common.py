@@ -15,7 +15,11 @@ from hbvs.config.sections import LoopConfig
 #: Exit status of a run that ended without reaching the target.
 EXIT_NOT_REACHED = 3
 #: Options whose value is a comma-separated list of numbers that may start with a minus sign.
-NUMBER_LIST_OPTIONS = ("--start",)
+NUMBER_LIST_OPTIONS = ("--start", "--x", "--z", "--phi")
+#: What ``--overwrite`` does for a command that writes one file (calibrate, estimate, ...).
+FILE_OVERWRITE_HELP = (
+    "replace the output file if it exists (without it, an existing file is refused)"
+)
 #: What ``--overwrite`` does, for every command that has it.
 OVERWRITE_HELP = (
     "reuse an --out folder that holds files: take its lock (refused while another run holds "
@@ -33,7 +37,7 @@ class Parser(argparse.ArgumentParser):
 
 
 def join_negative_values(argv: Sequence[str]) -> list[str]:
-    """Let ``--start -0.1,-0.4,20`` through: argparse would take ``-0.1,...`` for an option."""
+    """Let ``--start -0.1,-0.4,20`` and ``--z -0.6,-0.3`` through (not taken for options)."""
     out: list[str] = []
     it = iter(argv)
     for token in it:
@@ -201,8 +205,9 @@ def rerun_option(p: argparse.ArgumentParser) -> None:
         metavar="FILE.rrd",
         help="write a Rerun recording of the run (needs hbvs[rerun]; open it with 'rerun "
         "FILE.rrd'): camera image with inlier matches and the target's outline, the target "
-        "image, true and estimated path from above, h13/h33 and their references, v/w sent, "
-        "status, on one timeline; an existing file is replaced only with --overwrite",
+        "image, estimated (and in simulation true) path from above, h13/h33 and their "
+        "references, v/w sent, status, on one timeline; an existing file is replaced only "
+        "with --overwrite",
     )
 
 

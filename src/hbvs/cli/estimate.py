@@ -6,7 +6,7 @@ import argparse
 import json
 from typing import Any
 
-from hbvs.cli.common import default, model_number, path_arg
+from hbvs.cli.common import FILE_OVERWRITE_HELP, default, model_number, path_arg
 from hbvs.vision.params import EstimatorParams
 
 
@@ -50,6 +50,7 @@ def add_parser(sub: Any) -> None:
         help="draw matches and outline (an image file; never one of the inputs)",
     )
     est.add_argument("--json", action="store_true", help="print JSON")
+    est.add_argument("--overwrite", action="store_true", help=FILE_OVERWRITE_HELP)
     est.set_defaults(func=run)
 
 
@@ -67,7 +68,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.draw is not None:  # before any work: a refused path leaves nothing behind
         inputs = (args.target, args.current, args.calibration)
-        output_file(args.draw, "--draw", IMAGE_OUT_SUFFIXES, inputs=inputs)
+        output_file(
+            args.draw, "--draw", IMAGE_OUT_SUFFIXES, inputs=inputs, overwrite=args.overwrite
+        )
     target = read_image(args.target)
     current = read_image(args.current)
     calibrated = args.calibration is not None

@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
             source = open_live_camera(ros2.camera_spec(args.camera), link)
             sensor = CameraSensor(source, estimator, recorder)
             controller = make_controller(config.controller, camera, config.robot.resolution())
-            hook = status_line() if not args.json else None
+            hook = status_line() if not args.json and sys.stderr.isatty() else None
             summary = run_session(
                 config,
                 sensor,

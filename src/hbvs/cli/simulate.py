@@ -236,7 +236,14 @@ def check_outputs(args: argparse.Namespace, config: SimConfig) -> list[Any]:
         inputs.append(config.scene.texture)
     if args.video is not None:
         created = [args.out] if args.out is not None else []
-        output_file(args.video, "--video", VIDEO_OUT_SUFFIXES, inputs=inputs, created=created)
+        output_file(
+            args.video,
+            "--video",
+            VIDEO_OUT_SUFFIXES,
+            inputs=inputs,
+            created=created,
+            overwrite=args.overwrite,
+        )
         if importlib.util.find_spec("imageio_ffmpeg") is None:
             raise ConfigError("--video needs imageio-ffmpeg: pip install 'hbvs[video]'")
     if args.record is not None:

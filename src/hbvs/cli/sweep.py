@@ -8,7 +8,7 @@ import math
 import sys
 from typing import Any
 
-from hbvs.cli.common import OVERWRITE_HELP, model_number, path_arg, positive
+from hbvs.cli.common import model_number, path_arg, positive
 from hbvs.config.model import SimConfig
 from hbvs.config.sections import LoopConfig
 
@@ -140,7 +140,13 @@ def add_parser(sub: Any) -> None:
     )
     sw.add_argument("--config", type=path_arg, help="TOML file for everything else")
     sw.add_argument("--out", type=path_arg, help="output folder (default runs/sweep-DATE-TIME)")
-    sw.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
+    sw.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="reuse an --out folder that holds files: take its lock (refused while another run "
+        "holds it) and replace the sweep's own files there (runs.csv, summary.json, maps); "
+        "other files are left alone",
+    )
     sw.add_argument("--json", action="store_true", help="print summary.json")
     sw.set_defaults(func=run)
 

@@ -1,4 +1,5 @@
-"""The base of every settings model: unknown keys are errors, numbers are finite, values are
+"""The base of every settings model: unknown keys are errors, numbers are finite, a number is
+a number and a switch is ``true`` or ``false`` (no ``"10"`` or ``true`` for a rate), values are
 frozen once made.
 
 Every settings model derives from :class:`Params`. Its floats refuse ``nan`` and ``inf``
@@ -11,7 +12,7 @@ from __future__ import annotations
 
 from typing import Any, Self
 
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, ValidationError, ValidationInfo, field_validator
 
 from hbvs.core.errors import ConfigError
 
@@ -20,6 +21,8 @@ SHOWN_VALUE_CHARS = 60
 
 
 def _shown(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"  # as TOML writes it
     text = repr(value)
     return text if len(text) <= SHOWN_VALUE_CHARS else text[: SHOWN_VALUE_CHARS - 3] + "..."
 
@@ -49,6 +52,22 @@ class Params(BaseModel):
     """A validated, immutable table of settings (a section of the configuration)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _scalar_of_its_own_type(cls, value: Any, info: ValidationInfo) -> Any:
+        """Refuse a string or a boolean for a number and anything but a boolean for a switch.
+
+        Pydantic would turn ``rate_hz = true`` into 1.0 Hz and ``enabled = "no"`` into false: a
+        typo in a TOML file would then change a run without a word.
+        """
+        field = cls.model_fields.get(info.field_name or "")
+        kind = field.annotation if field is not None else None
+        if kind is bool and not isinstance(value, bool):
+            raise ValueError("must be true or false")
+        if kind in (int, float) and isinstance(value, bool | str):
+            raise ValueError("must be a number")
+        return value
 
     @classmethod
     def checked(cls, data: dict[str, Any] | None = None, where: str = "", **values: Any) -> Self:

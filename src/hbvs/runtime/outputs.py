@@ -149,6 +149,7 @@ def output_file(
     inputs: Iterable[Path | str | None] = (),
     folders: Iterable[Path | str | None] = (),
     created: Iterable[Path | str | None] = (),
+    overwrite: bool | None = None,
 ) -> Path:
     """Check a file the command will write; returns it as a path.
 
@@ -164,13 +165,17 @@ def output_file(
         What the command reads (see :func:`check_not_input`).
     created : iterable of path
         Folders the command itself will create before writing (its run folder): the file's
-        folder may be one of them instead of an existing one.
+        folder may be one of them instead of an existing one; the file may not be one of them.
+    overwrite : bool, optional
+        When given, an existing file is replaced only if true (the command's ``--overwrite``);
+        ``None`` leaves that to the caller.
 
     Raises
     ------
     ConfigError
         Empty path, wrong extension, a folder or a device at the path, an unwritable or
-        missing folder, or an input.
+        missing folder, an input, one of the ``created`` folders, or an existing file without
+        ``overwrite``.
     """
     path = _check_path_text(path, what)
     if path.suffix.lower() not in suffixes:
@@ -184,8 +189,14 @@ def output_file(
         if not os.access(path, os.W_OK):
             raise ConfigError(f"{what} {path} exists and is not writable")
     check_not_input(path, what, inputs, folders)
+    if overwrite is False and path.exists():
+        raise ConfigError(
+            f"{what} {path} exists: choose another file, or add --overwrite to replace it"
+        )
     parent = _resolved(path).parent
     made = {_resolved(Path(c)) for c in created if _text(c)}
+    if _resolved(path) in made:
+        raise ConfigError(f"{what} {path} is also the run folder (--out): choose another path")
     if not any(parent == m or m in parent.parents for m in made):
         _check_writable_folder(parent, what, path)
     else:

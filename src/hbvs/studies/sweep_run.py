@@ -216,6 +216,10 @@ def _execute_dask(
         client = Client(address, timeout="10s")
     except (OSError, TimeoutError) as exc:
         raise ConfigError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    except ValueError as exc:  # Dask's own parse of the address (no port, unknown scheme)
+        raise ConfigError(
+            f"--scheduler {address}: {exc}; give an address such as tcp://host:8786"
+        ) from None
     futures: list[Any] = []
     try:
         futures = client.map(run_task, list(tasks), pure=False)
