@@ -23,7 +23,7 @@ import cv2
 
 from hbvs.config import resolve_config
 from hbvs.robot.unicycle import integrate_unicycle
-from hbvs.runtime.runlog import read_log
+from hbvs.runtime.runlog import STAGES, read_log
 from hbvs.sim.build import make_wall
 from hbvs.sim.run import simulate
 from hbvs.sim.world import World
@@ -55,7 +55,8 @@ def loop_steps_per_s(with_log: bool) -> tuple[float, int]:
         return s["iterations"] / (time.perf_counter() - t0), s["iterations"]
 
 
-STAGES = ("sense", "features", "matching", "tracking", "fit", "epipoles", "control")
+#: The log's stage timings; a simulation has no capture stage.
+IMAGE_STAGES = tuple(s for s in STAGES if s != "capture")
 
 
 def image_step_ms(frontend: str, duration_s: float) -> dict:
@@ -69,7 +70,7 @@ def image_step_ms(frontend: str, duration_s: float) -> dict:
         rate = s["iterations"] / (time.perf_counter() - t0)
         log = read_log(Path(tmp) / "log.csv")
     ms = {}
-    for stage in STAGES:
+    for stage in IMAGE_STAGES:
         values = [float(v) for v in log.get(f"ms_{stage}", []) if v]
         if values:
             ms[stage] = statistics.median(values)

@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
                 reported, sent = link.get_speed(), getattr(drive, "sent", None)
                 if sent is not None and reported != tuple(sent):
                     raise RobotError(
-                        f"the robot on {link.port} reports wheel speeds {reported} after being "
+                        f"the robot at {link.where} reports wheel speeds {reported} after being "
                         f"sent {tuple(sent)}: wrong protocol or baud rate, or not an e-puck?"
                     )
                 print(f"the robot reports wheel speeds {reported}")
@@ -103,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
         if link is not None:
             link.close()
     if state == "not confirmed" or state.startswith("failed"):
-        where = f" on {link.port}" if link is not None else ""
+        where = f" at {link.where}" if link is not None else ""
         raise RobotError(
             f"the robot{where} did not confirm the stop ({state}): make sure it stands still"
         )

@@ -148,15 +148,24 @@ class Settled:
         return cls(tuple(median), tuple(se), len(a))  # type: ignore[arg-type]
 
 
+def floors(params: EndgameParams, resolution: Resolution) -> tuple[float, float]:
+    """Residuals never worth a move, whatever the noise: ``(position m, heading rad)``.
+
+    One step of the wheels fixes a residual only if it exceeds half a step.
+    """
+    return (
+        max(params.position_floor_m, 0.5 * resolution.position_m),
+        max(math.radians(params.heading_floor_deg), 0.5 * resolution.heading_rad),
+    )
+
+
 def tolerances(
     settled: Settled, params: EndgameParams, resolution: Resolution
 ) -> tuple[float, float, float]:
     """Residuals below these are noise or below the wheels' resolution: ``(x, z, phi)``."""
     k = params.confidence
     se_x, se_z, se_phi = settled.stderr
-    # one step of the wheels fixes a residual only if it exceeds half a step
-    floor_pos = max(params.position_floor_m, 0.5 * resolution.position_m)
-    floor_phi = max(math.radians(params.heading_floor_deg), 0.5 * resolution.heading_rad)
+    floor_pos, floor_phi = floors(params, resolution)
     return max(k * se_x, floor_pos), max(k * se_z, floor_pos), max(k * se_phi, floor_phi)
 
 

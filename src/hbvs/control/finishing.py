@@ -11,6 +11,7 @@ from hbvs.control.endgame import (
     Resolution,
     Settled,
     Verdict,
+    floors,
     reverse_distance,
     shift_plan,
     tolerances,
@@ -145,9 +146,8 @@ class Endgame:
     def tolerances(self) -> tuple[float, float, float]:
         """The last settle's noise limit ``(x, z, phi)``, or the floors before any settle."""
         if self.settled is None:
-            return (max(self.params.position_floor_m, 0.5 * self.resolution.position_m),) * 2 + (
-                math.radians(self.params.heading_floor_deg),
-            )
+            position, heading = floors(self.params, self.resolution)
+            return position, position, heading
         return tolerances(self.settled, self.params, self.resolution)
 
     def step(self, t: float, x: float, z: float, phi: float) -> Step:

@@ -108,6 +108,7 @@ class EpuckLink:
         except ImportError:
             pass
         self.port = port
+        self.where = port  # how messages name the robot (the e-puck2's link: HOST:PORT)
         self.protocol = protocol
         self.max_steps = max_steps
         self.stop_timeout = stop_timeout
@@ -186,23 +187,8 @@ class EpuckLink:
     # --- commands -------------------------------------------------------------------------
 
     def clamp(self, steps: float) -> int:
-        """Round and clamp a wheel speed to what the firmware takes, steps/s.
-
-        Raises
-        ------
-        RobotError
-            The speed is not a finite number (nothing is sent).
-        """
-        try:
-            finite = math.isfinite(steps)
-        except TypeError:
-            finite = False
-        if not finite:
-            raise RobotError(
-                f"refusing to send the wheel speed {steps!r} to the e-puck on {self.port}: "
-                "not a finite number"
-            )
-        return int(max(-self.max_steps, min(self.max_steps, round(steps))))
+        """Round and clamp a wheel speed to the firmware's limit, steps/s (:func:`clamp_steps`)."""
+        return clamp_steps(steps, self.max_steps, f"the e-puck on {self.port}")
 
     def set_speed(self, left: float, right: float) -> tuple[int, int]:
         """Set the wheel speeds (steps/s, clamped); returns what was sent."""
@@ -304,6 +290,34 @@ class EpuckLink:
             self.serial.close()
         except self._errors:
             pass
+
+
+def clamp_steps(steps: float, max_steps: int, where: str) -> int:
+    """Round and clamp a wheel speed to ``+-max_steps`` steps/s.
+
+    Parameters
+    ----------
+    steps : float
+        The wheel speed, steps/s.
+    max_steps : int
+        The firmware's limit, steps/s.
+    where : str
+        The robot, for the message (``"the e-puck on /dev/rfcomm0"``).
+
+    Raises
+    ------
+    RobotError
+        The speed is not a finite number (nothing is sent).
+    """
+    try:
+        finite = math.isfinite(steps)
+    except TypeError:
+        finite = False
+    if not finite:
+        raise RobotError(
+            f"refusing to send the wheel speed {steps!r} to {where}: not a finite number"
+        )
+    return int(max(-max_steps, min(max_steps, round(steps))))
 
 
 class EpuckDrive:

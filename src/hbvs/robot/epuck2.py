@@ -36,9 +36,8 @@ from collections.abc import Callable
 import numpy as np
 
 from hbvs.core.errors import RobotError
-from hbvs.core.geometry import Pose
 from hbvs.robot.diffdrive import DiffDrive
-from hbvs.robot.epuck import decode_rgb565
+from hbvs.robot.epuck import EpuckDrive, clamp_steps, decode_rgb565
 from hbvs.robot.epuck2_packets import (
     DEFAULT_PORT,
     EMPTY_ID,
@@ -203,8 +202,8 @@ class Epuck2Link:
             raise RobotError(self._error)
 
     def clamp(self, steps: float) -> int:
-        """Round and clamp a wheel speed to what the firmware takes, steps/s."""
-        return int(max(-self.max_steps, min(self.max_steps, round(steps))))
+        """Round and clamp a wheel speed to the firmware's limit, steps/s (``clamp_steps``)."""
+        return clamp_steps(steps, self.max_steps, f"the e-puck2 at {self.where}")
 
     def set_speed(self, left: float, right: float) -> tuple[int, int]:
         """Set the wheel speeds (steps/s, clamped); returns what was sent."""
@@ -323,8 +322,11 @@ class Epuck2Link:
         self._shutdown()
 
 
-class Epuck2Drive:
+class Epuck2Drive(EpuckDrive):
     """The loop's drive for an e-puck2 over WiFi: ``(v, w)`` to wheel steps/s.
+
+    The serial e-puck's drive over an :class:`Epuck2Link`, whose :meth:`~Epuck2Link.stop`
+    never raises and says whether the step counters confirmed the stop.
 
     Parameters
     ----------
@@ -335,28 +337,5 @@ class Epuck2Drive:
     """
 
     def __init__(self, link: Epuck2Link, robot: DiffDrive) -> None:
-        self.link = link
         limit = min(robot.max_steps_per_s, float(link.max_steps))
-        self.robot = dataclasses.replace(robot, max_steps_per_s=limit)
-        self.sent: tuple[int, int] = (0, 0)
-
-    def limit(self, v: float, w: float) -> tuple[float, float]:
-        """The command the wheels can carry out (curvature kept)."""
-        return self.robot.limit(v, w)
-
-    def apply(self, v: float, w: float, dt: float) -> None:
-        """Send the wheel speeds for ``(v, w)``; the robot keeps them until the next command."""
-        self.sent = self.link.set_speed(*self.robot.to_steps(v, w))
-
-    def stop(self) -> bool:
-        """Stop the motors; whether the step counters confirmed it (never raises)."""
-        try:
-            confirmed = self.link.stop()
-        except Exception:  # stop() itself does not raise; this guards the way out regardless
-            confirmed = False
-        self.sent = (0, 0)
-        return confirmed
-
-    def truth(self) -> Pose | None:
-        """A real robot has no ground truth."""
-        return None
+        super().__init__(link, dataclasses.replace(robot, max_steps_per_s=limit))  # type: ignore[arg-type]

@@ -53,8 +53,6 @@ CAMERA_FRAME = "camera_optical_frame"
 TARGET_FRAME = "target_optical_frame"
 #: Image encodings by channel count.
 ENCODING_BY_CHANNELS = {1: "mono8", 3: "bgr8", 4: "bgra8"}
-#: Storage suffixes: a name ending so is a storage file, not the bag's folder.
-STORAGE_SUFFIXES = (".mcap", ".db3")
 
 
 def check_bag_output(
@@ -76,7 +74,7 @@ def check_bag_output(
     """
     msgs.require_rosbags("--bag")
     bag = output_folder(path, "--bag", inputs=inputs, folders=folders)
-    if bag.suffix.lower() in STORAGE_SUFFIXES:
+    if bag.suffix.lower() in msgs.STORAGE_SUFFIXES:
         raise ConfigError(
             f"--bag {bag}: a ROS 2 bag is a folder (it will hold metadata.yaml and "
             f"{bag.stem}.mcap): give the folder's name, e.g. {bag.with_suffix('')}"

@@ -27,6 +27,9 @@ TWIST = "geometry_msgs/msg/Twist"
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 #: Image message types a replay reads.
 IMAGE_TYPES = (IMAGE, COMPRESSED_IMAGE)
+#: Suffixes of a bag's storage files (MCAP, sqlite3): a bag may be given as one of them, and a
+#: name ending so is a storage file, not a bag's folder.
+STORAGE_SUFFIXES = (".mcap", ".db3")
 
 
 def one_line(exc: BaseException, most: int = 300) -> str:

@@ -34,8 +34,6 @@ from hbvs.robot.ros2_topics import info_beside
 from hbvs.runtime import bag_msgs as msgs
 from hbvs.runtime.sources import BadFrame
 
-#: Suffixes of the storage files a bag may be given as.
-BAG_FILE_SUFFIXES = (".mcap", ".db3")
 #: Most topics a message lists.
 LISTED = 8
 
@@ -47,7 +45,7 @@ def is_bag(path: Path) -> bool:
     path = Path(path)
     if path.is_dir():
         return (path / "metadata.yaml").is_file()
-    return path.suffix.lower() in BAG_FILE_SUFFIXES
+    return path.suffix.lower() in msgs.STORAGE_SUFFIXES
 
 
 def _listed(topics: list[str]) -> str:

@@ -149,7 +149,13 @@ def check_rerun_output(
     require_rerun()
     created = [c for c in created if c is not None]
     out = output_file(
-        path, "--rerun", RRD_SUFFIXES, inputs=inputs, folders=folders, created=created
+        path,
+        "--rerun",
+        RRD_SUFFIXES,
+        inputs=inputs,
+        folders=folders,
+        created=created,
+        overwrite=overwrite,
     )
     mine = Path(os.path.abspath(out)).resolve()
     for option, other in (others or {}).items():
@@ -161,10 +167,6 @@ def check_rerun_output(
                 f"--rerun {out} would be inside the {option} output {other}: choose a path "
                 "outside it"
             )
-    if out.exists() and not overwrite:
-        raise ConfigError(
-            f"--rerun {out} exists: choose another file, or add --overwrite to replace it"
-        )
     return out
 
 

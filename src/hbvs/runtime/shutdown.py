@@ -209,11 +209,6 @@ class SignalGuard:
         self.active = False
 
 
-def current_guard() -> SignalGuard | None:
-    """The guard in force, if any."""
-    return _REGISTRY.guard
-
-
 def signal_received() -> int | None:
     """The stop signal received under the guard in force, if any."""
     guard = _REGISTRY.guard

@@ -55,13 +55,14 @@ class ModelSensor:
         self.rng = rng if rng is not None else np.random.default_rng(0)
         wall = world.wall
         self._normal_ratio = float(wall.normal[0] / wall.normal[2])
+        cam = world.camera
+        u, v = np.meshgrid(np.linspace(0, cam.width - 1, 9), np.linspace(0, cam.height - 1, 7))
+        self._grid = np.column_stack([u.ravel(), v.ravel(), np.ones(u.size)])  # homogeneous
 
     def visible_fraction(self, H: np.ndarray) -> float:
         """Share of a 9 x 7 grid over the target image that ``H`` maps into the current image."""
         cam = self.world.camera
-        u, v = np.meshgrid(np.linspace(0, cam.width - 1, 9), np.linspace(0, cam.height - 1, 7))
-        grid = np.column_stack([u.ravel(), v.ravel()])
-        hom = np.column_stack([grid, np.ones(len(grid))]) @ H.T
+        hom = self._grid @ H.T
         front = hom[:, 2] > 0
         with np.errstate(divide="ignore", invalid="ignore"):
             pix = hom[:, :2] / hom[:, 2:3]

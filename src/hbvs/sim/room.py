@@ -19,16 +19,16 @@ import numpy as np
 
 from hbvs.config.room import RoomConfig
 from hbvs.core.errors import ConfigError
-from hbvs.sim.scene import TexturedPlane, newspaper_texture, photo_texture
+from hbvs.sim.scene import TexturedPlane, newspaper_page, photo_texture
 from hbvs.sim.world import Wall
 
 
 @functools.lru_cache(maxsize=16)
 def _texture(kind: str, width_px: int, height_px: int, seed: int) -> np.ndarray:
-    """A generated texture (cached: sweeps build the same room many times)."""
+    """A generated texture, read-only (cached: sweeps build the same room many times)."""
     if kind == "newspaper":
-        tex = newspaper_texture(width_px, height_px, seed)
-    elif kind == "photo":
+        return newspaper_page(width_px, height_px, seed)  # already cached, read-only
+    if kind == "photo":
         tex = photo_texture(width_px, height_px, seed)
     else:
         tex = np.full((height_px, width_px), 170, np.uint8)

@@ -65,7 +65,12 @@ def newspaper_texture(width_px: int, height_px: int, seed: int = 0) -> np.ndarra
     numpy.ndarray
         8-bit grey image, ``height_px x width_px``.
     """
-    return _newspaper(int(width_px), int(height_px), int(seed)).copy()
+    return newspaper_page(width_px, height_px, seed).copy()
+
+
+def newspaper_page(width_px: int, height_px: int, seed: int = 0) -> np.ndarray:
+    """The page of :func:`newspaper_texture` itself, made once and shared: read-only."""
+    return _newspaper(int(width_px), int(height_px), int(seed))
 
 
 @functools.lru_cache(maxsize=8)

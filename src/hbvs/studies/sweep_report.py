@@ -88,8 +88,10 @@ def convergence_maps(
 
     Circles: homed with the target in view all along; squares: homed after searching for it;
     crosses: missed the target; triangles: lost it. Headings spanning more than half a turn
-    are cut into four slices, else three.
+    are cut into four slices, else three. No rows, no maps.
     """
+    if not rows:
+        return []
     import matplotlib
 
     matplotlib.use("Agg")
@@ -102,7 +104,6 @@ def convergence_maps(
         n_slices = 4 if full_turn else 3
     if full_turn:  # quarter turns facing the target, the right wall, the back, the left wall
         edges = np.linspace(-180.0, 180.0, n_slices + 1) + 180.0 / n_slices
-        phis = (phis - edges[0]) % 360.0 + edges[0]
     else:
         edges = np.linspace(phis.min(), phis.max() + 1e-9, n_slices + 1)
 

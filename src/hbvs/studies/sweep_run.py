@@ -10,7 +10,6 @@ killed sweep leaves its finished rows.
 from __future__ import annotations
 
 import csv
-import json
 import multiprocessing
 import os
 import signal
@@ -278,22 +277,12 @@ def run_sweep(
             "scheduler": scheduler,
             "wall_time_s": time.perf_counter() - started,
         }
-        summary = _write_outputs(Path(out_dir), rows, info)
+        from hbvs.studies.sweep_report import write_outputs
+
+        summary = write_outputs(Path(out_dir), rows, info)
     if stopped is not None:
         stopped.detail += f"; the finished runs and their summary are in {out_dir}"
         raise stopped
-    return summary
-
-
-def _write_outputs(out_dir: Path, rows: list[dict[str, Any]], info: dict[str, Any]) -> dict:
-    """The sweep's outputs; with no finished run, the empty table and the summary only."""
-    from hbvs.studies.sweep_report import summarise, write_outputs, write_rows
-
-    if rows:
-        return write_outputs(out_dir, rows, info)
-    write_rows(out_dir / "runs.csv", rows)
-    summary = {**summarise(rows), "sweep": info, "maps": []}
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     return summary
 
 

@@ -80,14 +80,22 @@ class NormalTracker:
         return True
 
     def update(self, candidates: list[tuple[float, float]]) -> float:
-        """Add one frame's candidates; return the current estimate of ``n_x / n_z``."""
+        """Add one frame's candidates; return the current estimate of ``n_x / n_z``.
+
+        The estimate depends only on the remembered frames: a frame that adds none (at rest,
+        or repeating a view) leaves it as it was.
+        """
+        added = False
         if len(candidates) == 2:
             a, b = (math.atan(r) for _, r in candidates)
             plausible = max(abs(a), abs(b)) <= MAX_TILT  # walls at a grazing angle: not a view
             if plausible and abs(a - b) >= MIN_NORMAL_SEPARATION and self._new_view(a, b):
                 self.frames.append((a, b))
+                added = True
         if not self.frames:
             return self.prior
+        if not added:
+            return self.estimate
         pool = np.array(self.frames)
         prior = math.atan(self.prior)
         rows = np.arange(len(pool))

@@ -31,12 +31,12 @@ import numpy as np
 
 from hbvs.core.camera import Camera
 from hbvs.core.errors import EstimationError
-from hbvs.core.geometry import transfer_points
+from hbvs.core.geometry import transfer_distance, transfer_points
 from hbvs.core.imageio import to_grey
 from hbvs.core.measurement import Measurement
 from hbvs.vision.estimator import Estimate, Estimator
 from hbvs.vision.features import Matches
-from hbvs.vision.homography import HomographyFit, fit_homography_robust
+from hbvs.vision.homography import HomographyFit, fit_homography_robust, transfer_errors
 from hbvs.vision.params import EstimatorParams, TrackingParams
 
 _LK = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03)
@@ -48,10 +48,7 @@ MAX_PREDICTED_PX = 120.0
 
 def motion_px(H: np.ndarray, H_before: np.ndarray | None, corners: np.ndarray) -> float:
     """How far the image moved between two homographies: mean corner displacement, pixels."""
-    if H_before is None:
-        return math.inf
-    moved = transfer_points(H, corners) - transfer_points(H_before, corners)
-    return float(np.mean(np.linalg.norm(moved, axis=1)))
+    return math.inf if H_before is None else transfer_distance(H, H_before, corners)
 
 
 def predict(H: np.ndarray, H_before: np.ndarray | None, corners: np.ndarray) -> np.ndarray:
@@ -239,7 +236,7 @@ class TrackingEstimator:
                 return self._anchor(image, grey, t)
             timings = {"tracking": t_track, "fit": time.perf_counter() - t0}
             return self._registered(t, image, grey, *registered, timings)
-        near = np.linalg.norm(transfer_points(fit.H, target) - tracked, axis=1)
+        near = transfer_errors(fit.H, target, tracked)
         keep = fit.inliers & (near < self.tracking.max_residual_px)
         self._target_pts, self._current_pts = target[keep], tracked[keep]
         self._H_before, self._H = self._H, fit.H
