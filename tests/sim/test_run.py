@@ -149,3 +149,29 @@ def test_run_folder_contents(tmp_path):
     # the saved config reproduces the run
     again = simulate(resolve_config(tmp_path / "config.toml"), None, figures=False)
     assert again["final_pose"] == s["final_pose"]
+
+
+class _Recorder:
+    """An observer that records what it was told, or cannot start."""
+
+    def __init__(self, fails: bool) -> None:
+        self.fails, self.started, self.closed = fails, False, False
+
+    def start(self, run) -> None:
+        if self.fails:
+            raise RuntimeError("cannot record")
+        self.started = True
+
+    def step(self, view) -> None:
+        pass
+
+    def close(self) -> None:
+        self.closed = True
+
+
+def test_an_observer_that_cannot_start_leaves_no_other_one_open(tmp_path):
+    cfg = resolve_config(overrides={"fidelity": "model", "loop": {"duration_s": 1.0}})
+    first, second = _Recorder(fails=False), _Recorder(fails=True)
+    with pytest.raises(RuntimeError, match="cannot record"):
+        simulate(cfg, tmp_path / "run", figures=False, observers=[first, second])
+    assert first.started and first.closed and second.closed

@@ -36,6 +36,15 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 
+def exit_status(summary: dict[str, Any]) -> int:
+    """A real or replayed run's exit status: 0 converged, 1 a fault, 3 ended without the target."""
+    from hbvs.runtime.loop import StopReason
+
+    if summary["converged"]:
+        return 0
+    return 1 if StopReason(summary["stop_reason"]).fault else EXIT_NOT_REACHED
+
+
 def join_negative_values(argv: Sequence[str]) -> list[str]:
     """Let ``--start -0.1,-0.4,20`` and ``--z -0.6,-0.3`` through (not taken for options)."""
     out: list[str] = []

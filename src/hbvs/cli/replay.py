@@ -6,7 +6,7 @@ import argparse
 import json
 from typing import Any
 
-from hbvs.cli.common import EXIT_NOT_REACHED, path_arg, recorders, run_config, run_options
+from hbvs.cli.common import exit_status, path_arg, recorders, run_config, run_options
 
 
 def add_parser(sub: Any) -> None:
@@ -96,7 +96,6 @@ def run(args: argparse.Namespace) -> int:
     from hbvs.core.errors import InputError
     from hbvs.core.imageio import read_image
     from hbvs.robot.dryrun import DryRunDrive
-    from hbvs.runtime.loop import StopReason
     from hbvs.runtime.rerun_log import check_rerun_output
     from hbvs.runtime.runfolder import claim_run_dir
     from hbvs.runtime.session import CameraSensor, run_session
@@ -135,6 +134,4 @@ def run(args: argparse.Namespace) -> int:
         )
     if source.error is not None:
         raise InputError(f"{source.error} (the replay stopped there; its log is in {out})")
-    if summary["converged"]:
-        return 0
-    return 1 if StopReason(summary["stop_reason"]).fault else EXIT_NOT_REACHED
+    return exit_status(summary)

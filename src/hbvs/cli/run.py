@@ -13,7 +13,7 @@ import sys
 from typing import Any
 
 from hbvs.cli.common import (
-    EXIT_NOT_REACHED,
+    exit_status,
     path_arg,
     recorders,
     robot_model,
@@ -57,7 +57,6 @@ def run(args: argparse.Namespace) -> int:
     from hbvs.robot.factory import open_robot
     from hbvs.robot.ros2_camera import run_camera
     from hbvs.runtime.bag import check_bag_output
-    from hbvs.runtime.loop import StopReason
     from hbvs.runtime.rerun_log import check_rerun_output
     from hbvs.runtime.runfolder import prepare_out_dir
     from hbvs.runtime.session import CameraSensor, run_session, status_line
@@ -117,6 +116,4 @@ def run(args: argparse.Namespace) -> int:
             f"{summary['message']}"
         )
         print(f"run folder: {out}")
-    if summary["converged"]:
-        return 0
-    return 1 if StopReason(summary["stop_reason"]).fault else EXIT_NOT_REACHED
+    return exit_status(summary)

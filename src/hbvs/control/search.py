@@ -58,6 +58,10 @@ class SearchParams(Params):
     max_turns: float = Field(2.0, gt=0, le=100, description="full turns of one search")
     max_time_s: float = Field(60.0, gt=0, le=3600, description="duration of one search")
 
+    def wraps(self, is_seed: bool) -> bool:
+        """Whether a controller of this kind searches (the seed law only with ``seed_too``)."""
+        return self.enabled and (not is_seed or self.seed_too)
+
 
 class Mode(StrEnum):
     """What the search wrapper is doing."""
@@ -244,6 +248,6 @@ def with_search(
     inner: Controller, params: SearchParams, is_seed: bool, hfov: float | None = None
 ) -> Controller:
     """``inner`` wrapped in a search, as the settings say (the seed law only if ``seed_too``)."""
-    if not params.enabled or (is_seed and not params.seed_too):
+    if not params.wraps(is_seed):
         return inner
     return SearchingController(inner, params, hfov)

@@ -112,4 +112,4 @@ def sensors_bytes(
 
 
 def _int16(n: int) -> int:
-    return (n + 0x8000) % 0x10000 - 0x8000
+    return step_delta(0, n)

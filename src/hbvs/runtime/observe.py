@@ -133,6 +133,19 @@ def observing(
     return watched, hook
 
 
+def start_observers(observers: Sequence[Observer], info: RunInfo) -> None:
+    """Tell every observer what the run is; if one fails, all are closed before it is raised.
+
+    A run that cannot record as asked does not start, and leaves no recorder half open.
+    """
+    try:
+        for observer in observers:
+            observer.start(info)
+    except BaseException:
+        close_all(observers)
+        raise
+
+
 def close_all(observers: Sequence[Observer]) -> None:
     """Close every observer, even when one of them fails (the first failure is raised)."""
     error: BaseException | None = None

@@ -106,7 +106,8 @@ def _run_files(folder: Path) -> list[Path]:
 def _has_steps(log: Path) -> bool:
     try:
         with log.open("rb") as f:
-            return len(f.readlines(1 << 20)[:2]) > 1
+            f.readline()  # the header
+            return bool(f.readline())
     except OSError:
         return False
 

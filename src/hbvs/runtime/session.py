@@ -19,7 +19,7 @@ from hbvs.control.base import Command, Controller
 from hbvs.core.imageio import check_image
 from hbvs.core.measurement import Measurement
 from hbvs.runtime.loop import Drive, LoopTiming, run_loop
-from hbvs.runtime.observe import Observer, RunInfo, close_all, observing
+from hbvs.runtime.observe import Observer, RunInfo, close_all, observing, start_observers
 from hbvs.runtime.runfolder import close_run_folder, open_run_folder
 from hbvs.runtime.shutdown import deferred_signals
 from hbvs.runtime.sources import FrameRecorder, Source
@@ -111,10 +111,8 @@ def run_session(
         target = sensor.estimator.target_image
         info = RunInfo(config, sensor.estimator.camera, target, simulated=False)
         try:
-            for observer in observers:
-                observer.start(info)
+            start_observers(observers, info)
         except BaseException:
-            close_all(observers)  # those already started are finished, and the log closed
             if log is not None:
                 log.close()
             raise

@@ -17,12 +17,12 @@ from hbvs.core.camera import Camera
 from hbvs.core.errors import ConfigError
 from hbvs.core.geometry import Pose, wrap_angle
 from hbvs.runtime.loop import LoopTiming, RunResult, run_loop
-from hbvs.runtime.observe import Observer, RunInfo, close_all, observing
+from hbvs.runtime.observe import Observer, RunInfo, close_all, observing, start_observers
 from hbvs.runtime.runfolder import close_run_folder, open_run_folder
 from hbvs.runtime.shutdown import deferred_signals
 from hbvs.runtime.summary import run_summary
 from hbvs.sim.build import build_camera, build_scene, build_sensor, make_wall
-from hbvs.sim.world import SimDrive, World, visibility_problem
+from hbvs.sim.world import BEHIND_CAMERA, SimDrive, World, visibility_problem
 
 
 def check_start(config: SimConfig, world: World) -> None:
@@ -36,9 +36,8 @@ def check_start(config: SimConfig, world: World) -> None:
     x, z = world.start.x, world.start.z
     if room.enabled and not (abs(x) < room.half_width_m and z > -room.back_m):
         problem = f"the start ({x:g} m, {z:g} m) is outside the room"
-    search = config.controller.search
-    searches = search.enabled and (config.controller.resolved != "seed" or search.seed_too)
-    if problem == "the target is behind the camera" and searches:
+    searches = config.controller.search.wraps(config.controller.resolved == "seed")
+    if problem == BEHIND_CAMERA and searches:
         return
     if problem:
         raise ConfigError(f"the start pose cannot see the wall ({problem}): choose another start")
@@ -140,9 +139,8 @@ def _observe(
     estimator = getattr(sensor, "estimator", None)
     target = estimator.target_image if estimator is not None else None
     info = RunInfo(config, camera, target, simulated=True)
+    start_observers(observers, info)
     closers.append(lambda: close_all(observers))
-    for observer in observers:
-        observer.start(info)
     watched, hook = observing(observers, sensor, drive.limit, drive.truth)
     hooks.append(hook)
     return watched
@@ -212,6 +210,37 @@ def summarise(
     return summary
 
 
+def _attach(
+    config: SimConfig,
+    world: World,
+    sensor: Any,
+    drive: SimDrive,
+    hooks: list[Callable[[int, float, Command], None]],
+    closers: list[Callable[[], None]],
+    progress: bool,
+    video: Path | None,
+    record: Path | None,
+    observers: Sequence[Observer],
+) -> Any:
+    """Add the progress bar, video, frame recording and observers to ``hooks``; returns the
+    sensor the loop is to use. What was opened before a failure is closed again.
+    """
+    try:
+        if progress:
+            hooks.append(_progress_hook(config, closers))
+        if video is not None:
+            hooks.append(_video_hook(config, world, sensor, Path(video), closers))
+        if record is not None:
+            hooks.append(_record_hook(sensor, world.camera, Path(record), closers))
+        if observers:
+            sensor = _observe(config, world.camera, sensor, drive, observers, hooks, closers)
+    except BaseException:
+        for close in closers:
+            close()
+        raise
+    return sensor
+
+
 def simulate(
     config: SimConfig,
     out_dir: Path | None = None,
@@ -262,14 +291,14 @@ def simulate(
     if on_step:
         hooks.append(on_step)
     closers: list[Callable[[], None]] = []
-    if progress:
-        hooks.append(_progress_hook(config, closers))
-    if video is not None:
-        hooks.append(_video_hook(config, world, sensor, Path(video), closers))
-    if record is not None:
-        hooks.append(_record_hook(sensor, camera, Path(record), closers))
-    if observers:
-        sensor = _observe(config, camera, sensor, drive, observers, hooks, closers)
+    try:
+        sensor = _attach(
+            config, world, sensor, drive, hooks, closers, progress, video, record, observers
+        )
+    except BaseException:
+        if log is not None:
+            log.close()
+        raise
 
     def step(k: int, t: float, command: Command) -> None:
         for hook in hooks:

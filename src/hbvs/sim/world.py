@@ -63,6 +63,11 @@ class Wall:
         return ends[:, [0, 2]]
 
 
+#: :func:`visibility_problem`'s answer for a camera turned away from the target (a controller
+#: that searches can start so).
+BEHIND_CAMERA = "the target is behind the camera"
+
+
 def visibility_problem(pose: Pose, wall: Wall) -> str:
     """Why a camera at ``pose`` cannot see the wall at all, or ``""`` if it is in front of it."""
     p = np.array([pose.x, 0.0, pose.z])
@@ -70,7 +75,7 @@ def visibility_problem(pose: Pose, wall: Wall) -> str:
         return "the camera is at or beyond the wall"
     depth = float((rotation(pose.phi) @ (wall.centre - p))[2])
     if depth <= 0.0:
-        return "the target is behind the camera"
+        return BEHIND_CAMERA
     return ""
 
 
