@@ -8,9 +8,9 @@ import cv2
 import numpy as np
 
 from hbvs.core.camera import Camera
+from hbvs.record.bag import info_message
 from hbvs.robot.ros2_convert import array_to_image_fields
-from hbvs.runtime import bag_msgs as msgs
-from hbvs.runtime.bag import info_message
+from hbvs.sources import bag_msgs as msgs
 
 CAMERA = Camera.from_fov(64, 48, 60.0)
 

@@ -54,15 +54,23 @@ def test_layers_are_kept():
     _tool("importlinter")
     res = _lint_imports(ROOT / "src", ROOT / "pyproject.toml")
     assert res.returncode == 0, res.stdout + res.stderr
-    assert "1 kept, 0 broken" in res.stdout
+    assert "3 kept, 0 broken" in res.stdout
 
 
 @pytest.mark.parametrize(
     ("module", "imports"),
-    [("core/errors.py", "hbvs.cli"), ("vision/features.py", "hbvs.sim.world")],
+    [
+        ("core/errors.py", "hbvs.cli"),
+        ("vision/features.py", "hbvs.sim.world"),
+        ("runtime/watchdog.py", "hbvs.record.runfolder"),  # a lower layer: the layers say so
+        ("runtime/loop.py", "hbvs.record.bag"),  # the loop imports no recorder
+        ("runtime/pace.py", "rerun"),  # nor a recorder's library
+        ("sim/run.py", "hbvs.control.fov_homing"),  # a named controller outside control
+        ("record/figures.py", "hbvs.control.seed"),
+    ],
 )
-def test_a_lower_layer_importing_a_higher_one_breaks_the_contract(tmp_path, module, imports):
-    """The contract is not vacuous: copy the package, make a low layer import a high one."""
+def test_a_broken_rule_breaks_the_contract(tmp_path, module, imports):
+    """The contracts are not vacuous: copy the package, add an import that breaks one."""
     _tool("importlinter")
     shutil.copytree(SRC, tmp_path / "hbvs", ignore=shutil.ignore_patterns("__pycache__"))
     target = tmp_path / "hbvs" / module

@@ -10,7 +10,7 @@ import pytest
 
 from hbvs.cli import EXIT_NOT_REACHED, main
 from hbvs.config import resolve_config
-from hbvs.runtime.runlog import read_log
+from hbvs.record.runlog import read_log
 
 from ..bags import bag_types, frames, image_bag, read_bag
 
@@ -91,7 +91,7 @@ def recording(tmp_path):
 
     from hbvs.core.camera_files import save_camera
     from hbvs.core.geometry import Pose
-    from hbvs.runtime.sources import FrameRecorder
+    from hbvs.record.frames import FrameRecorder
 
     from ..scenes import CAMERA, image
 
@@ -107,7 +107,7 @@ def recording(tmp_path):
 
 
 def _bag_of(path, images, camera):
-    from hbvs.runtime import bag_msgs as msgs
+    from hbvs.sources import bag_msgs as msgs
 
     from ..bags import compressed_msg, info_msg, write_bag
 
@@ -237,7 +237,7 @@ def test_a_bag_without_camera_info_needs_a_calibration(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_a_frame_that_does_not_decode_ends_the_replay_or_is_skipped(recording, capsys):
-    from hbvs.runtime import bag_msgs as msgs
+    from hbvs.sources import bag_msgs as msgs
 
     from ..bags import info_msg, write_bag
     from ..scenes import CAMERA

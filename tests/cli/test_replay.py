@@ -7,7 +7,7 @@ import json
 import pytest
 
 from hbvs.cli import EXIT_NOT_REACHED, main
-from hbvs.runtime.runlog import read_log
+from hbvs.record.runlog import read_log
 
 
 @pytest.mark.slow
@@ -70,7 +70,7 @@ def recording(tmp_path):
 
     from hbvs.core.camera_files import save_camera
     from hbvs.core.geometry import Pose
-    from hbvs.runtime.sources import FrameRecorder
+    from hbvs.record.frames import FrameRecorder
 
     from ..scenes import CAMERA, image
 

@@ -8,9 +8,9 @@ import json
 import pytest
 
 from hbvs.cli import EXIT_NOT_REACHED, main
-from hbvs.runtime import rerun_log
+from hbvs.record import rerun_log
 
-from ..runtime.test_rerun_log import EVERY_STEP, ONCE, read_recording, steps_of
+from ..record.test_rerun_log import EVERY_STEP, ONCE, read_recording, steps_of
 from ..support import one_line_error
 
 #: A small camera keeps image fidelity quick.

@@ -9,8 +9,8 @@ import pytest
 
 from hbvs.cli import main
 from hbvs.core.geometry import Pose
+from hbvs.record.runlog import read_log
 from hbvs.robot.epuck_sim import SimulatedEpuck
-from hbvs.runtime.runlog import read_log
 from hbvs.sim.stream import MjpegServer
 
 

@@ -14,11 +14,11 @@ from hbvs.cli import main
 from hbvs.config import resolve_config
 from hbvs.core.camera_files import save_camera
 from hbvs.core.geometry import Pose
+from hbvs.record.runlog import read_log
 from hbvs.robot.epuck import decode_rgb565
 from hbvs.robot.epuck2_packets import decode_command
 from hbvs.robot.epuck2_sim import SimulatedEpuck2
 from hbvs.robot.epuck_sim import rgb565_bytes
-from hbvs.runtime.runlog import read_log
 from hbvs.sim.build import build_camera, build_scene
 from hbvs.sim.render import Renderer, SensorEffects
 

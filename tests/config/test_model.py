@@ -43,6 +43,9 @@ def test_dump_round_trips(tmp_path):
         ("[controller.seed]\nt1_s = 50\n", r"t1_s \(50.0\) must be smaller than t2_s"),
         ("[start]\nx_m = 'near'\n", r"start\.x_m"),
         ("[loop\n", r"not valid TOML"),
+        # keys that did nothing, removed: an old file that sets them is told so
+        ("[controller.fov_homing]\nback_m = 0.12\n", r"fov_homing\.back_m: Extra inputs"),
+        ("[controller.fov_homing.endgame]\ncreep_time_s = 3\n", r"endgame\.creep_time_s: Extra"),
     ],
 )
 def test_invalid_files_give_one_line_errors(tmp_path, text, match):

@@ -8,12 +8,18 @@ import numpy as np
 import pytest
 
 from hbvs.control.endgame import (
+    Endgame,
     EndgameParams,
+    Move,
+    Pacing,
     Resolution,
     Settled,
     Verdict,
+    creep_segments,
     reverse_distance,
     shift_plan,
+    shift_segments,
+    timed_drive,
     tolerances,
     verdict,
 )
@@ -85,7 +91,41 @@ def test_a_shift_backs_up_along_the_heading_that_removes_the_lateral_error():
 
 
 def test_reverse_distance_grows_with_the_error():
+    p = EndgameParams(back_max_m=0.12)
+    assert reverse_distance(0.0, p) == p.back_min_m
+    assert reverse_distance(0.003, p) == pytest.approx(max(p.back_min_m, 0.09))
+    assert reverse_distance(0.02, p) == pytest.approx(0.12)  # capped at back_max_m
+    assert reverse_distance(0.1, p) == pytest.approx(0.3)  # three times the error
+
+
+def test_creep_gain_sets_the_speed_and_so_the_duration_of_a_short_drive():
     p = EndgameParams()
-    assert reverse_distance(0.0, p, 0.12) == p.back_min_m
-    assert reverse_distance(0.003, p, 0.12) == pytest.approx(max(p.back_min_m, 0.09))
-    assert reverse_distance(0.1, p, 0.12) == pytest.approx(0.3)  # three times the error
+    speed, end = timed_drive(0.0, -0.001, p, Pacing(), 0.0)  # 1 mm back, no known period
+    assert speed == pytest.approx(-0.001) and end == pytest.approx(1.0, abs=1e-5)
+    speed, end = timed_drive(0.0, 0.001, EndgameParams(creep_gain=0.5), Pacing(), 0.0)
+    assert speed == pytest.approx(0.0005) and end == pytest.approx(2.0, abs=1e-5)
+    # a long one goes at speed_m_s; a slow loop slows both
+    speed, _ = timed_drive(0.0, 0.05, p, Pacing(pace=0.5), 0.0)
+    assert speed == pytest.approx(0.5 * p.speed_m_s)
+    # whole periods of a known loop: 10 periods of 0.1 s, ending half a period early
+    speed, end = timed_drive(3.0, 0.001, p, Pacing(period_s=0.1), 0.0)
+    assert speed == pytest.approx(0.001) and end == pytest.approx(3.95)
+
+
+def test_the_plans_of_a_shift_and_a_creep():
+    p = EndgameParams()
+    turn, back, turn_back, drive_in = shift_segments(0.002, 0.0005, p)
+    heading, length, depth = shift_plan(0.002, p)
+    assert [s.kind for s in (turn, back, turn_back, drive_in)] == [Move.TURN, Move.DRIVE] * 2
+    assert (turn.heading, back.distance, drive_in.distance) == (heading, -length, depth - 0.0005)
+    assert [s.kind for s in creep_segments(0.001, turn_first=True)] == [Move.TURN, Move.DRIVE]
+    assert creep_segments(0.001, turn_first=False)[0].distance == -0.001
+
+
+def test_schedule_paces_the_turns_and_counts_the_frames_older_than_a_period():
+    eg = Endgame(EndgameParams(), EPUCK, (0.005, math.radians(0.2)), 2.0, 1.0)
+    assert eg.pacing == Pacing(1.0, 2.0, 1.0, 0.0, 0)
+    eg.schedule(0.5, 0.1, 0.25)
+    assert eg.pacing == Pacing(0.5, 1.0, 0.5, 0.1, 2)
+    eg.start(moving=True)
+    assert eg._skip == EndgameParams().settle_skip + 2

@@ -12,8 +12,8 @@ from hbvs.control.base import Status
 from hbvs.control.fov_homing import FovHomingController, FovHomingParams, Phase
 from hbvs.core.geometry import ScaledPose
 from hbvs.core.measurement import Measurement
+from hbvs.record.runlog import read_log
 from hbvs.robot.diffdrive import DiffDrive
-from hbvs.runtime.runlog import read_log
 from hbvs.sim.run import simulate
 
 HFOV = math.radians(60)

@@ -29,7 +29,7 @@ def workspace(template, tmp_path, monkeypatch):
     ws = tmp_path / "ws"
     shutil.copytree(template, ws, symlinks=True)
     monkeypatch.chdir(ws)
-    monkeypatch.setattr("hbvs.runtime.sources.OPEN_TIMEOUT_S", 0.5)  # a pipe nobody writes to
+    monkeypatch.setattr("hbvs.sources.camera.OPEN_TIMEOUT_S", 0.5)  # a pipe nobody writes to
     yield ws
     for p in ws.rglob("*"):  # let an open() blocked on a pipe return, so its thread ends
         if stat.S_ISFIFO(p.lstat().st_mode):

@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from hbvs.runtime.runlog import load_log
+from hbvs.record.runlog import load_log
 
 from .workspace import one_line
 

@@ -11,7 +11,7 @@ import time
 import pytest
 
 from hbvs.cli import main
-from hbvs.runtime.runlog import load_log
+from hbvs.record.runlog import load_log
 
 from .workspace import one_line
 

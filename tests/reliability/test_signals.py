@@ -22,8 +22,8 @@ from pathlib import Path
 import pytest
 
 from hbvs.core.geometry import Pose
+from hbvs.record.runlog import read_log
 from hbvs.robot.epuck_sim import SimulatedEpuck
-from hbvs.runtime.runlog import read_log
 from hbvs.sim.stream import MjpegServer
 
 pytestmark = pytest.mark.slow

@@ -13,7 +13,8 @@ from ..support import one_line_error
 
 
 def test_ros2_says_plainly_when_rclpy_is_missing(monkeypatch):
-    from hbvs.robot.ros2 import Ros2Drive, Ros2ImageSource  # the module itself needs no rclpy
+    from hbvs.robot.ros2 import Ros2Drive  # the modules themselves need no rclpy
+    from hbvs.sources.ros2 import Ros2ImageSource
 
     monkeypatch.setitem(sys.modules, "rclpy", None)  # import rclpy now raises ImportError
     with pytest.raises(RobotError, match="rclpy is not installed"):

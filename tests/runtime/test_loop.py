@@ -7,8 +7,8 @@ import pytest
 
 from hbvs.control.base import Command, Status
 from hbvs.core.measurement import Measurement
+from hbvs.record.runlog import RunLog, read_log
 from hbvs.runtime.loop import LoopTiming, run_loop
-from hbvs.runtime.runlog import RunLog, read_log
 
 
 class FakeDrive:
@@ -96,7 +96,11 @@ def test_an_exception_stops_the_robot_and_keeps_the_log(tmp_path):
     log = RunLog(tmp_path / "log.csv", ("n",))
     with pytest.raises(RuntimeError, match="unplugged"):
         run_loop(
-            ScriptedSensor(raise_at=4), ConstantController(), drive, LoopTiming(0.1, 0, 60, 1), log
+            ScriptedSensor(raise_at=4),
+            ConstantController(),
+            drive,
+            LoopTiming(0.1, 0, 60, 1),
+            [log],
         )
     assert drive.stops == 1
     rows = read_log(tmp_path / "log.csv")  # not closed, yet every row is on disk
@@ -159,7 +163,7 @@ def test_a_non_finite_command_is_refused_the_robot_stopped_and_the_run_ends(bad,
         ScriptedController(Command(0.05, 0.1), Command(0.05, 0.1), bad),
         drive,
         LoopTiming(0.1, 0, 60, 1),
-        log,
+        [log],
     )
     assert res.stop_reason == "failed" and "not a finite number" in res.message
     assert "robot was stopped" in res.message
@@ -207,8 +211,26 @@ def test_an_interrupt_mid_step_counts_the_step_it_logged(tmp_path):
 
     log = RunLog(tmp_path / "log.csv")
     drive = InterruptedDrive()
-    res = run_loop(ScriptedSensor(), ConstantController(), drive, LoopTiming(0.1, 0, 60, 1), log)
+    res = run_loop(ScriptedSensor(), ConstantController(), drive, LoopTiming(0.1, 0, 60, 1), [log])
     assert res.stop_reason == "interrupted" and res.signal == 2
     assert res.message == "interrupted by SIGINT (Ctrl-C)"
     assert res.iterations == len(read_log(tmp_path / "log.csv")["step"]) == 3
     assert drive.stops == 1
+
+
+def test_a_real_time_loop_on_a_manual_clock_keeps_its_slots_without_sleeping():
+    """Real-time pacing logic (slots, the watchdog, the time limit) with no real waiting."""
+    import time
+
+    from hbvs.runtime.clock import ManualClock
+
+    clock, sensor, drive = ManualClock(100.0), ScriptedSensor(), FakeDrive()
+    started = time.monotonic()
+    res = run_loop(
+        sensor, ConstantController(), drive, LoopTiming(0.5, 0, 20.0, 1, realtime=True), (), clock
+    )
+    assert time.monotonic() - started < 5.0  # 20 s of run time, no 20 s of waiting
+    assert res.stop_reason == "time limit" and res.iterations == 41
+    assert sensor.times == pytest.approx([0.5 * k for k in range(41)])
+    assert drive.applied == [(0.1, 0.2, 0.5)] * 41 and drive.stops >= 1
+    assert res.watchdog_stops == 0

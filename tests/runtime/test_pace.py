@@ -11,8 +11,8 @@ from hbvs.config import resolve_config
 from hbvs.control.fov_homing import FovHomingController, FovHomingParams
 from hbvs.core.geometry import ScaledPose
 from hbvs.core.measurement import Measurement
+from hbvs.record.runlog import read_log
 from hbvs.runtime.pace import WINDOW, Pace
-from hbvs.runtime.runlog import read_log
 from hbvs.sim.run import simulate
 
 

@@ -13,13 +13,13 @@ from hbvs.control.factory import make_controller
 from hbvs.core.camera_files import load_camera
 from hbvs.core.geometry import Pose
 from hbvs.core.imageio import read_image
+from hbvs.record.driver import CameraSensor, run_session
+from hbvs.record.runlog import read_log
 from hbvs.robot.diffdrive import DiffDrive
 from hbvs.robot.epuck import EpuckDrive, EpuckLink
 from hbvs.robot.epuck_sim import SimulatedEpuck
-from hbvs.runtime.runlog import read_log
-from hbvs.runtime.session import CameraSensor, run_session
-from hbvs.runtime.sources import LatestFrame, VideoCaptureSource
 from hbvs.sim.stream import MjpegServer
+from hbvs.sources.camera import LatestFrame, VideoCaptureSource
 from hbvs.vision.tracking import make_estimator
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from hbvs.config import resolve_config
-from hbvs.runtime.runlog import read_log
+from hbvs.record.runlog import read_log
 from hbvs.sim.run import simulate
 
 from ..support import log_without_timings

@@ -9,7 +9,7 @@ import pytest
 from hbvs.config import resolve_config
 from hbvs.core.errors import ConfigError
 from hbvs.core.geometry import Pose
-from hbvs.runtime.runlog import read_log
+from hbvs.record.runlog import read_log
 from hbvs.sim.build import build_camera, build_scene, make_wall
 from hbvs.sim.render import Renderer
 from hbvs.sim.room import room_planes, room_points

@@ -11,9 +11,11 @@ exits ``128 + N`` (130, 143, 129) after one line on stderr.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
-from collections.abc import Sequence
+import warnings
+from collections.abc import Iterator, Sequence
 
 from hbvs import __version__
 from hbvs.cli import (
@@ -29,8 +31,9 @@ from hbvs.cli import (
     simulate,
     sweep,
 )
-from hbvs.cli.common import EXIT_NOT_REACHED, Parser, join_negative_values
-from hbvs.core.errors import HbvsError
+from hbvs.cli.args import Parser, join_negative_values
+from hbvs.cli.common import EXIT_NOT_REACHED
+from hbvs.core.errors import HbvsError, HbvsWarning
 from hbvs.runtime.shutdown import SignalGuard, Signalled, interrupt_signal
 
 __all__ = ["EXIT_NOT_REACHED", "build_parser", "main"]
@@ -76,12 +79,32 @@ def _say(line: str) -> None:
         os.close(devnull)
 
 
+@contextlib.contextmanager
+def _warning_lines() -> Iterator[None]:
+    """Show each :class:`HbvsWarning` as one line ``warning: MESSAGE`` on stderr (every one,
+    unless ``-W`` options say otherwise); other warnings as Python shows them.
+    """
+    with warnings.catch_warnings():
+        python_show = warnings.showwarning
+
+        def show(message, category, filename, lineno, file=None, line=None) -> None:
+            if issubclass(category, HbvsWarning):
+                _say("warning: " + " ".join(str(message).splitlines()))
+            else:
+                python_show(message, category, filename, lineno, file, line)
+
+        warnings.showwarning = show
+        if not sys.warnoptions:
+            warnings.simplefilter("always", HbvsWarning)
+        yield
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``hbvs`` command; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
     name = f"hbvs {args.command}"
-    with SignalGuard() as guard:
+    with _warning_lines(), SignalGuard() as guard:
         try:
             code = int(args.func(args))
         except HbvsError as exc:

@@ -6,7 +6,7 @@ import argparse
 import json
 from typing import Any
 
-from hbvs.cli.common import positive
+from hbvs.cli.args import positive
 
 #: Most frames per resolution (each takes a few tens of milliseconds per front end).
 MAX_FRAMES = 1000

@@ -6,7 +6,7 @@ import argparse
 import json
 from typing import Any
 
-from hbvs.cli.common import FILE_OVERWRITE_HELP, path_arg, positive
+from hbvs.cli.args import FILE_OVERWRITE_HELP, path_arg, positive
 
 #: Most inner corners along a side of the board.
 MAX_BOARD_CORNERS = 100
@@ -68,7 +68,7 @@ def add_parser(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """``hbvs calibrate``."""
     from hbvs.core.camera_files import save_camera
-    from hbvs.runtime.outputs import CALIBRATION_OUT_SUFFIXES, output_file
+    from hbvs.record.outputs import CALIBRATION_OUT_SUFFIXES, output_file
     from hbvs.vision.calibrate import calibrate
 
     suffixes = CALIBRATION_OUT_SUFFIXES[args.format]

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from hbvs.cli.common import FILE_OVERWRITE_HELP, non_negative, path_arg, positive
+from hbvs.cli.args import FILE_OVERWRITE_HELP, non_negative, path_arg, positive
 
 
 def add_parser(sub: Any) -> None:
@@ -31,8 +31,8 @@ def run(args: argparse.Namespace) -> int:
     import cv2
 
     from hbvs.core.errors import InputError
-    from hbvs.runtime.outputs import IMAGE_OUT_SUFFIXES, output_file
-    from hbvs.runtime.sources import open_live_camera
+    from hbvs.record.outputs import IMAGE_OUT_SUFFIXES, output_file
+    from hbvs.sources.camera import open_live_camera
     from hbvs.vision.features import FeatureParams, detect
 
     camera = Path(args.camera) if args.camera.strip() and "\0" not in args.camera else None

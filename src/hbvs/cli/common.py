@@ -1,42 +1,17 @@
-"""What the commands share: the parser, value types, exit codes, robot and run options."""
+"""What the run commands share after parsing: exit codes, the outputs' checks, the recorders."""
 
 from __future__ import annotations
 
 import argparse
-import math
-from collections.abc import Sequence
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, NoReturn
-
-from pydantic import BaseModel
-
-from hbvs.config.sections import LoopConfig
+from typing import Any
 
 #: Exit status of a run that ended without reaching the target.
 EXIT_NOT_REACHED = 3
-#: Options whose value is a comma-separated list of numbers that may start with a minus sign.
-NUMBER_LIST_OPTIONS = ("--start", "--x", "--z", "--phi")
-#: What ``--overwrite`` does for a command that writes one file (calibrate, estimate, ...).
-FILE_OVERWRITE_HELP = (
-    "replace the output file if it exists (without it, an existing file is refused)"
-)
-#: What ``--overwrite`` does, for every command that has it.
-OVERWRITE_HELP = (
-    "reuse an --out folder that holds files: take its lock (refused while another run holds "
-    "it) and replace the run's own files there (config.toml, log.csv, summary.json, figures); "
-    "other files are left alone"
-)
 
 
-class Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line."""
-
-    def error(self, message: str) -> NoReturn:
-        """Print the message on one line and exit with status 2."""
-        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
-
-
-def exit_status(summary: dict[str, Any]) -> int:
+def exit_status(summary: Mapping[str, Any]) -> int:
     """A real or replayed run's exit status: 0 converged, 1 a fault, 3 ended without the target."""
     from hbvs.runtime.loop import StopReason
 
@@ -45,187 +20,12 @@ def exit_status(summary: dict[str, Any]) -> int:
     return 1 if StopReason(summary["stop_reason"]).fault else EXIT_NOT_REACHED
 
 
-def join_negative_values(argv: Sequence[str]) -> list[str]:
-    """Let ``--start -0.1,-0.4,20`` and ``--z -0.6,-0.3`` through (not taken for options)."""
-    out: list[str] = []
-    it = iter(argv)
-    for token in it:
-        if token in NUMBER_LIST_OPTIONS:
-            value = next(it, None)
-            out.append(token if value is None else f"{token}={value}")
-        else:
-            out.append(token)
-    return out
-
-
-def default(model: type[BaseModel], name: str) -> Any:
-    """The default of a field of a settings model (help texts quote the models' defaults)."""
-    return model.model_fields[name].get_default(call_default_factory=True)
-
-
-def parse_start(text: str) -> dict[str, float]:
-    """``"X,Z,PHI_DEG"`` (metres, metres, degrees) -> the ``[start]`` table."""
-    parts = [p.strip() for p in text.split(",")]
-    try:
-        values = [float(p) for p in parts]
-    except ValueError:
-        values = []
-    if len(values) != 3 or not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(
-            f"--start needs three numbers X,Z,PHI_DEG (metres, metres, degrees), got {text!r}"
-        )
-    return dict(zip(("x_m", "z_m", "phi_deg"), values, strict=True))
-
-
-def _shown(value: float) -> str:
-    return f"{value:,}" if isinstance(value, int) else f"{value:g}"
-
-
-def number(
-    kind: type,
-    *,
-    gt: float | None = None,
-    ge: float | None = None,
-    lt: float | None = None,
-    le: float | None = None,
-) -> Any:
-    """An argparse type: a finite number of ``kind`` (``int`` or ``float``) within bounds.
-
-    ``nan``, ``inf`` and numbers too large to hold are refused, as are values outside
-    ``gt``/``ge`` (lower) and ``lt``/``le`` (upper); the message says the range.
-    """
-
-    def convert(text: str) -> Any:
-        try:
-            value = kind(text.strip())
-        except (ValueError, OverflowError):
-            noun = "a whole number" if kind is int else "a number"
-            raise argparse.ArgumentTypeError(f"expected {noun}, got {text!r:.40}") from None
-        if isinstance(value, float) and not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r:.40}")
-        if gt is not None and not value > gt:
-            low = "must be positive" if gt == 0 else f"must be more than {_shown(gt)}"
-            raise argparse.ArgumentTypeError(f"{low}, got {text!r:.40}")
-        if ge is not None and not value >= ge:
-            low = "must be zero or more" if ge == 0 else f"must be at least {_shown(ge)}"
-            raise argparse.ArgumentTypeError(f"{low}, got {text!r:.40}")
-        if lt is not None and not value < lt:
-            raise argparse.ArgumentTypeError(f"must be less than {_shown(lt)}, got {text!r:.40}")
-        if le is not None and not value <= le:
-            raise argparse.ArgumentTypeError(f"must be at most {_shown(le)}, got {text!r:.40}")
-        return value
-
-    return convert
-
-
-def positive(kind: type, most: float | None = None) -> Any:
-    """An argparse type: a positive, finite number of ``kind`` (at most ``most``)."""
-    return number(kind, gt=0, le=most)
-
-
-def non_negative(kind: type, most: float | None = None) -> Any:
-    """An argparse type: a finite number of ``kind``, zero or more (at most ``most``)."""
-    return number(kind, ge=0, le=most)
-
-
-def model_number(model: type[BaseModel], name: str) -> Any:
-    """An argparse type with the type and bounds of a settings field, so that a flag and the
-    configuration key it sets accept the same values.
-    """
-    info = model.model_fields[name]
-    bounds: dict[str, float] = {}
-    for meta in info.metadata:
-        for key in ("gt", "ge", "lt", "le"):
-            if getattr(meta, key, None) is not None:
-                bounds[key] = getattr(meta, key)
-    kind = int if info.annotation is int else float
-    return number(kind, **bounds)
-
-
-def path_arg(text: str) -> Path:
-    """An argparse type: a path that is not empty (``""`` would mean the current folder)."""
-    if not text.strip():
-        raise argparse.ArgumentTypeError("expected a path, got an empty string")
-    if "\0" in text:
-        raise argparse.ArgumentTypeError(f"a path cannot hold a NUL character: {text!r:.40}")
-    return Path(text)
-
-
-def robot_options(p: argparse.ArgumentParser) -> None:
-    """``--robot``, ``--protocol``, ``--baud``, ``--epuck2`` and the ROS 2 topic flags."""
-    from hbvs.robot.ros2_topics import PRESETS
-
-    p.add_argument(
-        "--robot", required=True, help="epuck:PORT, epuck2:HOST[:PORT], dry-run or ros2[:TOPIC]"
-    )
-    p.add_argument("--protocol", choices=["ascii", "binary"], default="ascii")
-    p.add_argument("--baud", type=positive(int, most=4_000_000), default=115200)
-    p.add_argument("--epuck2", action="store_true", help="e-puck2 limits (1100 steps/s)")
-    p.add_argument("--ros2-preset", choices=list(PRESETS), help="the topics of a ROS 2 setup")
-    p.add_argument("--ros2-namespace", default="", metavar="NS", help="for relative topics")
-
-
-def ros2_camera_options(p: argparse.ArgumentParser) -> None:
-    """``--ros2-camera-info``, ``--ros2-wait``: where a ROS 2 camera's calibration comes from."""
-    p.add_argument("--ros2-camera-info", metavar="TOPIC", help="default: beside the images")
-    p.add_argument("--ros2-wait", type=positive(float, most=600), default=10.0, metavar="SECONDS")
-
-
-def ros2_options(args: argparse.Namespace) -> Any:
-    """The :class:`~hbvs.robot.ros2_topics.Ros2Options` the ROS 2 flags name."""
-    from hbvs.robot.ros2_topics import Ros2Options
-
-    return Ros2Options(
-        args.ros2_preset,
-        args.ros2_namespace,
-        getattr(args, "ros2_camera_info", None),
-        getattr(args, "ros2_wait", 10.0),
-    )
-
-
-def robot_model(args: argparse.Namespace) -> Any:
-    """The differential-drive model the robot options name (e-puck or e-puck2)."""
-    from hbvs.robot.diffdrive import DiffDrive
-
-    return DiffDrive.epuck2() if getattr(args, "epuck2", False) else DiffDrive.epuck1()
-
-
-def run_options(p: argparse.ArgumentParser, calibration_required: bool = True) -> None:
-    """What ``run`` and ``replay`` share: target, calibration, controller, loop, output."""
-    p.add_argument("--target", type=path_arg, required=True, help="the target image")
-    p.add_argument(
-        "--calibration", type=path_arg, required=calibration_required, help="camera calibration"
-    )
-    p.add_argument("--controller", choices=["fov_homing", "improved", "seed"])
-    p.add_argument("--config", type=path_arg, help="TOML file (controller, vision, loop)")
-    p.add_argument("--rate", type=model_number(LoopConfig, "rate_hz"), metavar="HZ")
-    p.add_argument("--duration", type=model_number(LoopConfig, "duration_s"), metavar="SECONDS")
-    p.add_argument("--out", type=path_arg, help="run folder (default runs/COMMAND-DATE-TIME)")
-    p.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
-    p.add_argument("--json", action="store_true")
-    rerun_option(p)
-
-
-def rerun_option(p: argparse.ArgumentParser) -> None:
-    """``--rerun FILE.rrd``: a Rerun recording of the run (``simulate``, ``run``, ``replay``)."""
-    p.add_argument(
-        "--rerun",
-        type=path_arg,
-        metavar="FILE.rrd",
-        help="write a Rerun recording of the run (needs hbvs[rerun]; open it with 'rerun "
-        "FILE.rrd'): camera image with inlier matches and the target's outline, the target "
-        "image, estimated (and in simulation true) path from above, h13/h33 and their "
-        "references, v/w sent, status, on one timeline; an existing file is replaced only "
-        "with --overwrite",
-    )
-
-
 def run_outputs(args: argparse.Namespace) -> dict[str, list[Any]]:
     """Check the outputs of ``run`` before any work: ``--record`` must be a new or empty folder
     outside the camera's folder, and neither it nor ``--out`` an input. Returns the inputs and
-    folders being read, for :func:`~hbvs.runtime.runfolder.prepare_out_dir`.
+    folders being read, for :func:`~hbvs.record.runfolder.prepare_out_dir`.
     """
-    from hbvs.runtime.outputs import output_folder
+    from hbvs.record.outputs import output_folder
 
     spec = str(getattr(args, "camera", "") or "")
     camera = Path(spec) if spec.strip() and "\0" not in spec else None
@@ -244,30 +44,16 @@ def run_outputs(args: argparse.Namespace) -> dict[str, list[Any]]:
 
 
 def recorders(args: argparse.Namespace) -> list[Any]:
-    """The observers (:mod:`hbvs.runtime.observe`) the recording options name: ``--bag``,
+    """The observers (:mod:`hbvs.runtime.step`) the recording options name: ``--bag``,
     ``--rerun``.
     """
     observers: list[Any] = []
     if getattr(args, "bag", None) is not None:
-        from hbvs.runtime.bag import BagWriter
+        from hbvs.record.bag import BagWriter
 
         observers.append(BagWriter(args.bag))
     if getattr(args, "rerun", None) is not None:
-        from hbvs.runtime.rerun_log import RerunRecorder
+        from hbvs.record.rerun_log import RerunRecorder
 
         observers.append(RerunRecorder(args.rerun))
     return observers
-
-
-def run_config(args: argparse.Namespace) -> Any:
-    """The configuration of ``run`` and ``replay``: the file, then the flags."""
-    from hbvs.config import resolve_config
-
-    over: dict[str, Any] = {}
-    if args.controller:
-        over["controller"] = {"name": args.controller}
-    if args.rate:
-        over["loop"] = {"rate_hz": args.rate}
-    if args.duration:
-        over.setdefault("loop", {})["duration_s"] = args.duration
-    return resolve_config(args.config, over)

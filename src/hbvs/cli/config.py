@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from hbvs.cli.common import path_arg
+from hbvs.cli.args import path_arg
 
 
 def add_parser(sub: Any) -> None:

@@ -13,7 +13,7 @@ import argparse
 import math
 from typing import Any
 
-from hbvs.cli.common import robot_model, robot_options, ros2_options
+from hbvs.cli.robot_args import robot_model, robot_options, ros2_options
 
 #: Largest ``--v`` (either sign), m/s: beyond any wheeled robot's link check.
 MAX_V_M_S = 2.0

@@ -6,7 +6,7 @@ import argparse
 import json
 from typing import Any
 
-from hbvs.cli.common import FILE_OVERWRITE_HELP, default, model_number, path_arg
+from hbvs.cli.args import FILE_OVERWRITE_HELP, default, model_number, path_arg
 from hbvs.vision.params import EstimatorParams
 
 
@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     from hbvs.core.camera_files import load_camera
     from hbvs.core.errors import InputError
     from hbvs.core.imageio import read_image
-    from hbvs.runtime.outputs import IMAGE_OUT_SUFFIXES, output_file
+    from hbvs.record.outputs import IMAGE_OUT_SUFFIXES, output_file
     from hbvs.vision.draw import draw_estimate
     from hbvs.vision.estimator import estimate_pair
 

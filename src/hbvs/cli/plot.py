@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from hbvs.cli.common import path_arg
+from hbvs.cli.args import path_arg
 
 #: The figures ``hbvs plot`` writes into the run folder.
 FIGURES = ("outputs.png", "commands.png", "epipoles.png", "path.png")
@@ -28,8 +28,8 @@ def add_parser(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """``hbvs plot``."""
     from hbvs.core.errors import InputError
-    from hbvs.runtime.figures import describe_skipped, draw_figures
-    from hbvs.runtime.outputs import IMAGE_OUT_SUFFIXES, output_file
+    from hbvs.record.figures import describe_skipped, draw_figures
+    from hbvs.record.outputs import IMAGE_OUT_SUFFIXES, output_file
 
     folder = args.run_dir
     if not (folder / "log.csv").is_file():

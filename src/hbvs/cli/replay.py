@@ -6,7 +6,9 @@ import argparse
 import json
 from typing import Any
 
-from hbvs.cli.common import exit_status, path_arg, recorders, run_config, run_options
+from hbvs.cli.args import path_arg, run_options
+from hbvs.cli.common import exit_status, recorders
+from hbvs.cli.configs import run_config
 
 
 def add_parser(sub: Any) -> None:
@@ -58,8 +60,8 @@ def _open_source(args: argparse.Namespace, config: Any) -> tuple[Any, Any, dict[
     """The frames, the calibration, and what the run folder must not touch."""
     from hbvs.core.camera_files import load_camera
     from hbvs.core.errors import InputError
-    from hbvs.runtime.bag_source import BagSource, bag_camera, is_bag
-    from hbvs.runtime.sources import FolderSource
+    from hbvs.sources.bag import BagSource, bag_camera, is_bag
+    from hbvs.sources.frames import FolderSource
 
     path = args.frames
     inputs = [args.target, args.calibration, args.config]
@@ -95,10 +97,11 @@ def run(args: argparse.Namespace) -> int:
     from hbvs.control.factory import make_controller
     from hbvs.core.errors import InputError
     from hbvs.core.imageio import read_image
+    from hbvs.record.driver import run_session
+    from hbvs.record.rerun_log import check_rerun_output
+    from hbvs.record.runfolder import claim_run_dir
     from hbvs.robot.dryrun import DryRunDrive
-    from hbvs.runtime.rerun_log import check_rerun_output
-    from hbvs.runtime.runfolder import claim_run_dir
-    from hbvs.runtime.session import CameraSensor, run_session
+    from hbvs.runtime.sensor import CameraSensor
     from hbvs.vision.tracking import make_estimator
 
     config = run_config(args)
@@ -125,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         source.close()
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(json.dumps(summary.as_dict(), indent=2))
     else:
         skipped = f", {len(source.skipped)} bad frames left out" if source.skipped else ""
         print(

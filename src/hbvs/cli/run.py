@@ -10,20 +10,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from contextlib import ExitStack
 from typing import Any
 
-from hbvs.cli.common import (
-    exit_status,
-    path_arg,
-    recorders,
-    robot_model,
-    robot_options,
-    ros2_camera_options,
-    ros2_options,
-    run_config,
-    run_options,
-    run_outputs,
-)
+from hbvs.cli.args import path_arg, run_options
+from hbvs.cli.common import exit_status, recorders, run_outputs
+from hbvs.cli.configs import run_config
+from hbvs.cli.robot_args import robot_model, robot_options, ros2_camera_options, ros2_options
 
 
 def add_parser(sub: Any) -> None:
@@ -54,14 +47,18 @@ def run(args: argparse.Namespace) -> int:
     """``hbvs run``: home a real robot."""
     from hbvs.control.factory import make_controller
     from hbvs.core.imageio import read_image
+    from hbvs.record.bag import check_bag_output
+    from hbvs.record.console import StatusLine
+    from hbvs.record.driver import run_session
+    from hbvs.record.frames import FrameRecorder
+    from hbvs.record.rerun_log import check_rerun_output
+    from hbvs.record.runfolder import claim_run_dir
     from hbvs.robot.factory import open_robot
-    from hbvs.robot.ros2_camera import run_camera
-    from hbvs.runtime.bag import check_bag_output
-    from hbvs.runtime.rerun_log import check_rerun_output
-    from hbvs.runtime.runfolder import prepare_out_dir
-    from hbvs.runtime.session import CameraSensor, run_session, status_line
+    from hbvs.robot.ros2_topics import is_ros2_spec
+    from hbvs.runtime.sensor import CameraSensor
     from hbvs.runtime.shutdown import stop_on_signal, stop_robot
-    from hbvs.runtime.sources import FrameRecorder, open_live_camera
+    from hbvs.sources.camera import LatestFrame, open_live_camera
+    from hbvs.sources.ros2 import open_ros2_camera, run_camera
     from hbvs.vision.tracking import make_estimator
 
     config = run_config(args)
@@ -74,46 +71,47 @@ def run(args: argparse.Namespace) -> int:
             args.rerun, overwrite=args.overwrite, **outputs, created=[args.out], others=others
         )
     ros2 = ros2_options(args)
-    camera = run_camera(args.calibration, args.camera, ros2)  # the file, or ROS 2 camera_info
-    target = read_image(args.target)
-    estimator = make_estimator(target, camera, config.vision)  # checks the target first
-    out = prepare_out_dir(args.out, "run", args.overwrite, **outputs)
-    robot = robot_model(args)
-    drive, link = open_robot(ros2.robot_spec(args.robot), args.protocol, args.baud, robot)
-    source = recorder = None
-    try:
-        with stop_on_signal(drive):  # from here on, a stop signal stops the robot at once
-            recorder = FrameRecorder(args.record) if args.record else None
-            source = open_live_camera(ros2.camera_spec(args.camera), link)
-            sensor = CameraSensor(source, estimator, recorder)
-            controller = make_controller(config.controller, camera, config.robot.resolution())
-            hook = status_line() if not args.json and sys.stderr.isatty() else None
-            summary = run_session(
-                config,
-                sensor,
-                controller,
-                drive,
-                out,
-                realtime=True,
-                on_step=hook,
-                observers=recorders(args),
-            )
-    finally:
-        stop_robot(drive)
-        if source is not None:
-            source.close()
-        if recorder is not None:
-            recorder.close()
-        if link is not None:
-            link.close()
-    if not args.json:
-        print(file=sys.stderr)
-    if args.json:
-        print(json.dumps(summary, indent=2))
+    ros2_source = None
+    if is_ros2_spec(args.camera):  # one subscription: camera_info now, the frames in the run
+        ros2_source, camera = open_ros2_camera(args.calibration, args.camera, ros2)
     else:
-        print(
-            f"ended {summary['stop_reason']} after {summary['run_time_s']:.1f} s: "
-            f"{summary['message']}"
+        camera = run_camera(args.calibration, args.camera)  # a calibration file is required
+    with ExitStack() as stack:
+        if ros2_source is not None:
+            stack.callback(ros2_source.close)  # closed however the set-up below fails
+        target = read_image(args.target)
+        estimator = make_estimator(target, camera, config.vision)  # checks the target first
+        robot = robot_model(args)
+        run_dir = stack.enter_context(claim_run_dir(args.out, "run", args.overwrite, **outputs))
+        drive, link = open_robot(ros2.robot_spec(args.robot), args.protocol, args.baud, robot)
+        if link is not None:
+            stack.callback(link.close)
+        stack.callback(stop_robot, drive)
+        stack.enter_context(stop_on_signal(drive))  # from here on, a signal stops the robot
+        observers = recorders(args)
+        if args.record:
+            observers.insert(0, stack.enter_context(FrameRecorder(args.record)))
+        if not args.json and sys.stderr.isatty():
+            observers.append(StatusLine())
+        if ros2_source is not None:  # the freshest frame, as open_live_camera hands out
+            source = LatestFrame(ros2_source)
+        else:
+            source = open_live_camera(ros2.camera_spec(args.camera), link)
+        stack.callback(source.close)
+        stack.callback(stop_robot, drive)  # however the run ends, the robot stops before all
+        controller = make_controller(config.controller, camera, config.robot.resolution())
+        summary = run_session(
+            config,
+            CameraSensor(source, estimator),
+            controller,
+            drive,
+            run_dir.path,
+            realtime=True,
+            observers=observers,
         )
-        print(f"run folder: {out}")
+    if args.json:
+        print(json.dumps(summary.as_dict(), indent=2))
+    else:
+        print(f"ended {summary.stop_reason} after {summary.end_time_s:.1f} s: {summary.message}")
+        print(f"run folder: {run_dir.path}")
     return exit_status(summary)

@@ -8,16 +8,15 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from hbvs.cli.common import (
-    EXIT_NOT_REACHED,
+from hbvs.cli.args import (
     OVERWRITE_HELP,
     default,
     model_number,
     parse_start,
     path_arg,
-    recorders,
     rerun_option,
 )
+from hbvs.cli.common import EXIT_NOT_REACHED, recorders
 from hbvs.config.model import SimConfig
 from hbvs.config.sections import CameraConfig, LoopConfig, NoiseConfig, SceneConfig
 from hbvs.control.factory import ControllerConfig
@@ -229,7 +228,7 @@ def check_outputs(args: argparse.Namespace, config: SimConfig) -> list[Any]:
     import importlib.util
 
     from hbvs.core.errors import ConfigError
-    from hbvs.runtime.outputs import VIDEO_OUT_SUFFIXES, output_file, output_folder
+    from hbvs.record.outputs import VIDEO_OUT_SUFFIXES, output_file, output_folder
 
     inputs = [args.config, config.scene.target_image]
     if config.scene.texture != "newspaper":
@@ -251,11 +250,11 @@ def check_outputs(args: argparse.Namespace, config: SimConfig) -> list[Any]:
             raise ConfigError("--record saves camera frames: it needs --fidelity image")
         output_folder(args.record, "--record", inputs=inputs)
     if args.bag is not None:
-        from hbvs.runtime.bag import check_bag_output
+        from hbvs.record.bag import check_bag_output
 
         check_bag_output(args.bag, inputs=inputs, others=[args.out, args.record])
     if args.rerun is not None:
-        from hbvs.runtime.rerun_log import check_rerun_output
+        from hbvs.record.rerun_log import check_rerun_output
 
         others = {"--record": args.record, "--bag": args.bag}
         created = [args.out]
@@ -268,7 +267,7 @@ def check_outputs(args: argparse.Namespace, config: SimConfig) -> list[Any]:
 def run(args: argparse.Namespace) -> int:
     """``hbvs simulate``."""
     from hbvs.config import resolve_config
-    from hbvs.runtime.runfolder import claim_run_dir
+    from hbvs.record.runfolder import claim_run_dir
     from hbvs.sim.run import simulate
 
     config = resolve_config(args.config, overrides(args))
@@ -286,7 +285,7 @@ def run(args: argparse.Namespace) -> int:
             observers=recorders(args),
         )
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(json.dumps(summary.as_dict(), indent=2))
     else:
         print_summary(summary, out)
     return 0 if summary["reached_target"] else EXIT_NOT_REACHED

@@ -8,7 +8,7 @@ import math
 import sys
 from typing import Any
 
-from hbvs.cli.common import model_number, path_arg, positive
+from hbvs.cli.args import model_number, path_arg, positive
 from hbvs.config.model import SimConfig
 from hbvs.config.sections import LoopConfig
 
@@ -157,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
 
     from hbvs.config import resolve_config
     from hbvs.core.errors import ConfigError
-    from hbvs.runtime.runfolder import claim_run_dir
+    from hbvs.record.runfolder import claim_run_dir
     from hbvs.studies.sweep import Workspace, plan_sweep, run_sweep
     from hbvs.studies.sweep_report import table
 

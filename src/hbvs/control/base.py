@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from enum import StrEnum
-from typing import Any, Protocol
+from enum import Enum, StrEnum
+from typing import Any, Generic, Protocol, TypeVar
 
 from hbvs.core.measurement import Measurement
 
@@ -61,6 +62,39 @@ class Command:
     def stop(cls, status: Status, message: str, **telemetry: float) -> Command:
         """A zero-velocity command with a status and a reason."""
         return cls(0.0, 0.0, status, message, telemetry)
+
+
+E = TypeVar("E", bound=Enum)
+
+
+class CodeTable(Generic[E]):
+    """A fixed number for each member of an enum, for the telemetry log (numbers only), and back.
+
+    The numbers are written down, not taken from the members' order, so that adding or
+    reordering a member cannot change what a log already written means.
+
+    Parameters
+    ----------
+    codes : Mapping
+        Every member of one enum, each with its own whole number.
+    """
+
+    def __init__(self, codes: Mapping[E, int]) -> None:
+        members = set(type(next(iter(codes))))
+        if set(codes) != members or len(set(codes.values())) != len(codes):
+            raise ValueError("a code table gives every member of its enum a code of its own")
+        self._codes = dict(codes)
+        self._members = {code: member for member, code in codes.items()}
+
+    def code(self, member: E) -> float:
+        """The member's number, as the telemetry holds it."""
+        return float(self._codes[member])
+
+    def member(self, code: float | None) -> E | None:
+        """The member a logged number stands for (``None``: missing, ``nan`` or unknown)."""
+        if code is None or not math.isfinite(code) or code != int(code):
+            return None
+        return self._members.get(int(code))
 
 
 class Controller(Protocol):

@@ -35,28 +35,16 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from enum import StrEnum
 from typing import Any
 
 from pydantic import Field
 
 from hbvs.control.base import Command, Status
-from hbvs.control.endgame import EndgameParams, Resolution
-from hbvs.control.finishing import Endgame, Outcome
+from hbvs.control.endgame import Endgame, EndgameParams, Outcome, Resolution
+from hbvs.control.telemetry import PHASE_CODES, Phase
 from hbvs.core.geometry import ScaledPose, target_bearing, wrap_angle
 from hbvs.core.measurement import Measurement
 from hbvs.core.params import Params
-
-
-class Phase(StrEnum):
-    """What the FOV homing controller is doing."""
-
-    APPROACH = "approach"
-    REVERSE = "reverse"
-    SETTLE = "settle"
-    TURN = "turn"
-    DRIVE = "drive"
-    DONE = "done"
 
 
 class FovHomingParams(Params):
@@ -86,7 +74,6 @@ class FovHomingParams(Params):
         0.004, gt=0, le=1, description="|x| within which the first approach ends driving straight"
     )
     arrive_m: float = Field(0.002, gt=0, le=1, description="|z| below which an approach ends")
-    back_m: float = Field(0.12, gt=0, le=10, description="longest reverse of a small lateral fix")
     position_tol_m: float = Field(
         0.005, gt=0, le=10, description="largest distance to the target the stop rule accepts"
     )
@@ -127,7 +114,7 @@ class FovHomingController:
         self._started = False
         self._moved = False
         self.reversals = 0
-        self._back = p.back_m
+        self._back = 0.0  # how far behind the target a reverse goes: set by each reversal
         self._fine = False
         self._final = Command.stop(Status.CONVERGED, "")
         self._t_prev: float | None = None
@@ -230,16 +217,12 @@ class FovHomingController:
         self.pace = min(1.0, p.dead_time_gain / (dead * fastest)) if dead > 0 else 1.0
         self._k_phi, self._k_v = self.pace * p.k_phi, self.pace * p.k_v
         self._v_max, self._w_max = self.pace * p.v_max_m_s, self.pace * p.w_max_rad_s
-        self.endgame.k_phi, self.endgame.w_max = self._k_phi, self._w_max
-        self.endgame.pace = self.pace
-        self.endgame.period_s = period
-        # images older than a period show the robot still moving after it stopped
-        self.endgame.lag_frames = max(0, math.ceil(m.latency_s / period) - 1) if period > 0 else 0
+        self.endgame.schedule(self.pace, period, m.latency_s)
 
     def _command(self, v: float, w: float, phi_d: float, telemetry: dict[str, float]) -> Command:
         self._moved = self._moved or v != 0.0 or w != 0.0
         telemetry["phi_d_deg"] = math.degrees(phi_d)
-        telemetry["phase"] = _phase_code(self.phase)
+        telemetry["phase"] = PHASE_CODES.code(self.phase)
         return Command(v, w, Status.RUNNING, "", telemetry)
 
     def _endgame(
@@ -249,7 +232,7 @@ class FovHomingController:
         step = self.endgame.step(t, x, z, phi)
         if step.outcome is Outcome.DONE:
             self.phase = Phase.DONE
-            telemetry["phase"] = _phase_code(Phase.DONE)
+            telemetry["phase"] = PHASE_CODES.code(Phase.DONE)
             where = self.endgame.describe()
             n = self.corrections
             if not self._moved and step.clean:
@@ -300,10 +283,3 @@ class FovHomingController:
         if not lo - slack <= phi <= hi + slack:
             v = 0.0
         return phi_d, v
-
-
-def _phase_code(phase: Phase) -> float:
-    """The phase as a number for the log: 0 approach, 1 reverse, 2 settle, 3 turn, 4 drive,
-    5 done.
-    """
-    return float(list(Phase).index(phase))

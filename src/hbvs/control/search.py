@@ -28,7 +28,7 @@ from typing import Any, Literal
 
 from pydantic import Field
 
-from hbvs.control.base import Command, Controller, Status
+from hbvs.control.base import CodeTable, Command, Controller, Status
 from hbvs.core.geometry import ScaledPose, target_bearing
 from hbvs.core.measurement import Measurement
 from hbvs.core.params import Params
@@ -70,6 +70,12 @@ class Mode(StrEnum):
     WAITING = "waiting"
     SEARCHING = "searching"
     CONFIRMING = "confirming"
+
+
+#: The search mode's number in the telemetry (``search``).
+MODE_CODES: CodeTable[Mode] = CodeTable(
+    {Mode.HOMING: 0, Mode.WAITING: 1, Mode.SEARCHING: 2, Mode.CONFIRMING: 3}
+)
 
 
 class SearchingController:
@@ -233,8 +239,8 @@ class SearchingController:
         return self._tag(Command(0.0, 0.0, Status.RUNNING, message))
 
     def _tag(self, command: Command) -> Command:
-        """The command with the wrapper's mode in the telemetry (0 homing ... 3 confirming)."""
-        code = float(list(Mode).index(self.mode))
+        """The command with the wrapper's mode in the telemetry (:data:`MODE_CODES`)."""
+        code = MODE_CODES.code(self.mode)
         return Command(
             command.v,
             command.w,

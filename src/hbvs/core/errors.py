@@ -37,3 +37,10 @@ class RobotError(HbvsError):
 
 class SourceEnded(InputError):
     """An image source has no more frames (the end of a recording): not a fault."""
+
+
+class HbvsWarning(UserWarning):
+    """A soft check failed and hbvs went on, saying what it did instead (a calibration file that
+    disagrees with camera_info, used anyway). Issued with :func:`warnings.warn`; the command-line
+    interface shows each as one line ``warning: MESSAGE`` on stderr.
+    """

@@ -264,6 +264,12 @@ class ScaledPose:
     z_over_d: float
     phi: float
 
+    def in_metres(self, d_m: float) -> Pose:
+        """The pose in metres for a plane distance ``d_m`` (m): ``x = x_over_d * d_m``, the same
+        for ``z``; the heading as it is. The one place a scaled pose is scaled.
+        """
+        return Pose(self.x_over_d * d_m, self.z_over_d * d_m, self.phi)
+
     def epipoles(self, alpha_x: float) -> tuple[float, float]:
         """``(e_CX, e_TX)`` in centred pixels, as :func:`epipoles_from_pose`."""
         return epipoles_from_pose(Pose(self.x_over_d, self.z_over_d, self.phi), alpha_x)

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from hbvs.core.geometry import Pose
+from hbvs.core.lifetime import Stopping
 from hbvs.robot.diffdrive import DiffDrive
 
 
-class DryRunDrive:
+class DryRunDrive(Stopping):
     """A drive that only records (and optionally prints) what it would send.
 
     Parameters

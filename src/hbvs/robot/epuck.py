@@ -27,6 +27,7 @@ import numpy as np
 
 from hbvs.core.errors import RobotError
 from hbvs.core.geometry import Pose
+from hbvs.core.lifetime import Stopping
 from hbvs.robot.diffdrive import DiffDrive
 
 Protocol = Literal["ascii", "binary"]
@@ -320,7 +321,7 @@ def clamp_steps(steps: float, max_steps: int, where: str) -> int:
     return int(max(-max_steps, min(max_steps, round(steps))))
 
 
-class EpuckDrive:
+class EpuckDrive(Stopping):
     """The loop's drive for an e-puck: ``(v, w)`` to wheel steps/s through its geometry.
 
     Parameters

@@ -1,4 +1,5 @@
-"""ROS 2 adapter: velocity commands on ``cmd_vel``, images and ``camera_info`` from a camera.
+"""ROS 2 adapter: velocity commands on ``cmd_vel``; the ``rclpy`` start and the quality of
+service that :class:`hbvs.sources.ros2.Ros2ImageSource` (images and ``camera_info``) uses too.
 
 ``rclpy`` is imported only when the adapter is used; without a ROS 2 installation the adapter
 says so plainly. Frames follow REP 103: ``linear.x`` forward (m/s), ``angular.z`` a left turn
@@ -20,20 +21,13 @@ rate: a robot driver with a ``cmd_vel`` timeout stops the robot when hbvs dies o
 from __future__ import annotations
 
 import atexit
-import sys
-import threading
 import time
-from collections.abc import Callable
+import warnings
 from typing import Any
 
-import numpy as np
-
-from hbvs.core.camera import Camera
-from hbvs.core.errors import InputError, RobotError
+from hbvs.core.errors import HbvsWarning, RobotError
 from hbvs.core.geometry import Pose
 from hbvs.robot.diffdrive import DiffDrive
-from hbvs.robot.ros2_convert import camera_from_info, compressed_to_array, image_to_array
-from hbvs.robot.ros2_topics import is_compressed
 
 #: The message type a ``TwistStamped`` subscriber advertises in the ROS graph.
 TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
@@ -82,10 +76,6 @@ def publishers_all_reliable(node: Any, topic: str, wait_s: float) -> bool:
         time.sleep(0.05)
 
 
-def _warn(message: str) -> None:
-    print(f"warning: {message}", file=sys.stderr)
-
-
 class Ros2Drive:
     """Publishes the loop's commands as ``Twist`` (or ``TwistStamped``) messages.
 
@@ -100,9 +90,8 @@ class Ros2Drive:
         (``webots_ros2`` on Jazzy and later takes ``TwistStamped``), ``Twist`` when none is
         seen within ``discover_s``.
     discover_s : float
-        How long to look for the topic's subscribers, seconds.
-    warn : callable
-        Takes the one-line warning when no subscriber is seen.
+        How long to look for the topic's subscribers, seconds; none seen gives one
+        :class:`~hbvs.core.errors.HbvsWarning`.
     """
 
     def __init__(
@@ -111,7 +100,6 @@ class Ros2Drive:
         robot: DiffDrive | None = None,
         stamped: bool | None = None,
         discover_s: float = 5.0,
-        warn: Callable[[str], None] = _warn,
     ) -> None:
         rclpy = _rclpy()
         from geometry_msgs.msg import Twist, TwistStamped
@@ -120,22 +108,24 @@ class Ros2Drive:
         self.robot = robot or DiffDrive()
         self.node = rclpy.create_node("hbvs_drive")
         if stamped is None:
-            stamped = self._subscribers_take_stamped(discover_s, warn)
+            stamped = self._subscribers_take_stamped(discover_s)
         self.stamped = stamped
         self._type = TwistStamped if stamped else Twist
         self.pub = self.node.create_publisher(self._type, topic, _qos(True, 10))
         self.published = 0
 
-    def _subscribers_take_stamped(self, wait_s: float, warn: Callable[[str], None]) -> bool:
+    def _subscribers_take_stamped(self, wait_s: float) -> bool:
         end = time.monotonic() + wait_s
         while True:
             subs = self.node.get_subscriptions_info_by_topic(self.topic)
             if subs:
                 return any(s.topic_type == TWIST_STAMPED for s in subs)
             if time.monotonic() >= end:
-                warn(
+                warnings.warn(
                     f"nothing subscribes to {self.topic} yet (is the robot's driver running, "
-                    "with this namespace?): publishing geometry_msgs/Twist"
+                    "with this namespace?): publishing geometry_msgs/Twist",
+                    HbvsWarning,
+                    stacklevel=3,
                 )
                 return False
             time.sleep(0.05)
@@ -184,107 +174,6 @@ class Ros2Drive:
         """Stop the robot, then destroy the node."""
         self.stop()
         try:
-            self.node.destroy_node()
-        except Exception:
-            pass
-
-
-class Ros2ImageSource:
-    """Images from a ``sensor_msgs/Image`` or ``CompressedImage`` topic, and its camera_info.
-
-    A topic ending in ``/compressed`` is read as ``CompressedImage`` (JPEG, PNG), any other as
-    ``Image`` (``rgb8``, ``bgr8``, ``rgba8``, ``bgra8``, ``mono8``, ``mono16``). Only the newest
-    message is kept and decoded when :meth:`read` hands it out.
-
-    Parameters
-    ----------
-    topic : str
-        Image topic.
-    info_topic : str, optional
-        ``sensor_msgs/CameraInfo`` topic; ``None``: not subscribed.
-    timeout : float
-        Seconds :meth:`read` waits for a new image before raising :class:`InputError`.
-    discover_s : float
-        How long to look for the image topic's publishers (to choose the reliability), seconds.
-    """
-
-    def __init__(
-        self,
-        topic: str = "/image_raw",
-        info_topic: str | None = None,
-        timeout: float = 3.0,
-        discover_s: float = 5.0,
-    ) -> None:
-        rclpy = _rclpy()
-        from rclpy.executors import SingleThreadedExecutor
-        from sensor_msgs.msg import CameraInfo, CompressedImage, Image
-
-        self.topic = topic
-        self.info_topic = info_topic
-        self.timeout = timeout
-        self.compressed = is_compressed(topic)
-        self.node = rclpy.create_node("hbvs_camera")
-        self._executor = SingleThreadedExecutor()
-        self._executor.add_node(self.node)
-        self._lock = threading.Lock()
-        self._msg: Any = None
-        self._info: Any = None
-        self._fresh = False
-        kind = CompressedImage if self.compressed else Image
-        self.reliable = publishers_all_reliable(self.node, topic, discover_s)
-        self.node.create_subscription(kind, topic, self._on_image, _qos(self.reliable, 2))
-        if info_topic:
-            self.node.create_subscription(CameraInfo, info_topic, self._on_info, _qos(False, 2))
-
-    def _on_image(self, msg: Any) -> None:
-        with self._lock:
-            self._msg = msg
-            self._fresh = True
-
-    def _on_info(self, msg: Any) -> None:
-        with self._lock:
-            self._info = msg
-
-    def _spin_until(self, ready: Callable[[], bool], seconds: float) -> bool:
-        end = time.monotonic() + seconds
-        while not ready():
-            if time.monotonic() >= end:
-                return False
-            self._executor.spin_once(timeout_sec=0.05)
-        return True
-
-    def read(self) -> tuple[float, np.ndarray]:
-        """The next image (its header stamp in seconds, the image); :class:`InputError` when
-        none arrives within ``timeout`` or it cannot be decoded.
-        """
-        if not self._spin_until(lambda: self._fresh, self.timeout):
-            kind = "CompressedImage" if self.compressed else "Image"
-            raise InputError(
-                f"no image on the ROS 2 topic {self.topic} ({kind}) within {self.timeout:g} s: "
-                "check the topic name and namespace ('ros2 topic list -t')"
-            )
-        with self._lock:
-            msg, self._fresh = self._msg, False
-        image = compressed_to_array(msg) if self.compressed else image_to_array(msg)
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        return stamp, image
-
-    def camera(self, wait_s: float) -> tuple[bool, Camera | None]:
-        """Wait up to ``wait_s`` for camera_info: ``(arrived, calibration)``; the calibration is
-        ``None`` when the camera_info says the camera is not calibrated (``k[0] == 0``).
-        """
-        if self.info_topic is None:
-            return False, None
-        if not self._spin_until(lambda: self._info is not None, wait_s):
-            return False, None
-        with self._lock:
-            info = self._info
-        return True, camera_from_info(info)
-
-    def close(self) -> None:
-        """Destroy the node."""
-        try:
-            self._executor.shutdown(timeout_sec=1.0)
             self.node.destroy_node()
         except Exception:
             pass

@@ -1,3 +1,4 @@
-"""The runtime: the one loop every run goes through, its log and run folders, image sources,
-real-robot sessions and the library API (:class:`~hbvs.runtime.homing.HomingController`).
+"""The runtime: the one loop every run goes through and its safety (pacing, watchdog, stop on
+every signal), the step record it emits, the sensor on real images, and the library API
+(:class:`~hbvs.runtime.homing.HomingController`).
 """

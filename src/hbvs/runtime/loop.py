@@ -1,8 +1,9 @@
-"""The loop every run goes through: sensor -> controller -> drive, observed by the log.
+"""The loop every run goes through: sensor -> controller -> drive, observed step by step.
 
 Time is explicit: step ``k`` happens at ``t = k * period_s``; the command computed at step ``k``
 reaches the wheels at step ``k + delay_samples`` (the robot stands still until the first one
-arrives) and is held for one period.
+arrives) and is held for one period. Each step is emitted once, as a frozen
+:class:`~hbvs.runtime.step.Step`, to the observers (the run log, recorders, the status line).
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import Protocol
@@ -20,6 +21,7 @@ from hbvs.control.base import Command, Controller, Status
 from hbvs.core.errors import InputError, RobotError, SourceEnded
 from hbvs.core.geometry import Pose
 from hbvs.core.measurement import Measurement
+from hbvs.runtime.clock import WALL_CLOCK, Clock
 from hbvs.runtime.pace import Pace
 from hbvs.runtime.shutdown import (
     deferred_signals,
@@ -28,33 +30,8 @@ from hbvs.runtime.shutdown import (
     stop_on_signal,
     stop_robot,
 )
+from hbvs.runtime.step import Seeing, Sensor, Step, StepObserver, sense
 from hbvs.runtime.watchdog import Watchdog
-
-
-class Sensor(Protocol):
-    """Anything that turns the world (or a camera) into a measurement at time ``t``."""
-
-    def measure(self, t: float) -> Measurement:
-        """The measurement of this step."""
-        ...
-
-
-class StepLog(Protocol):
-    """What the loop needs of a log: one record per step (:class:`~hbvs.runtime.runlog.RunLog`)."""
-
-    def record(
-        self,
-        step: int,
-        t: float,
-        truth: Pose | None,
-        m: Measurement,
-        command: Command,
-        commanded: tuple[float, float],
-        applied: tuple[float, float],
-        timings: dict[str, float] | None = None,
-    ) -> None:
-        """Keep the row of one step."""
-        ...
 
 
 class Drive(Protocol):
@@ -267,14 +244,18 @@ class _State:
 
 
 def run_loop(
-    sensor: Sensor,
+    sensor: Sensor | Seeing,
     controller: Controller,
     drive: Drive,
     timing: LoopTiming,
-    log: StepLog | None = None,
-    on_step: Callable[[int, float, Command], None] | None = None,
+    observers: Sequence[StepObserver] = (),
+    clock: Clock = WALL_CLOCK,
 ) -> RunResult:
     """Run until the controller ends the run, the target is lost, or time runs out.
+
+    Each step is shown to every observer, in order, as one :class:`~hbvs.runtime.step.Step`
+    (before its command is applied). In real time, ``clock`` paces the loop and times the
+    watchdog (a :class:`~hbvs.runtime.clock.ManualClock` runs real-time logic without waiting).
 
     The drive is stopped however the loop ends (:func:`~hbvs.runtime.shutdown.stop_robot`),
     including on an exception (which propagates) and on Ctrl-C, SIGTERM or SIGHUP (which end the
@@ -284,13 +265,14 @@ def run_loop(
     """
     state = _State(deque([(0.0, 0.0)] * timing.delay_samples))
     state.pace = Pace(timing.min_rate_hz if timing.realtime else 0.0)
-    t0 = time.monotonic()
-    dog = Watchdog(timing.watchdog_s, lambda: stop_robot(drive)) if timing.realtime else None
+    loop = _Loop(sensor, controller, drive, timing, tuple(observers), clock, clock.now())
+    if timing.realtime:
+        loop.dog = Watchdog(timing.watchdog_s, lambda: stop_robot(drive), clock)
     result: RunResult | None = None
     with stop_on_signal(drive):
         try:
             while result is None:
-                result = _step(state, sensor, controller, drive, timing, log, on_step, dog, t0)
+                result = _step(state, loop)
         except KeyboardInterrupt as exc:
             signum = interrupt_signal(exc)
             message = f"interrupted by {describe_signal(signum)}"
@@ -299,43 +281,49 @@ def run_loop(
             )
         finally:
             with deferred_signals():  # the stop is sent whole; a signal now is raised after it
-                if dog is not None:
-                    dog.close()
+                if loop.dog is not None:
+                    loop.dog.close()
                 stopped = stop_robot(drive)
-    watchdog_stops = dog.fires if dog else 0
+    watchdog_stops = loop.dog.fires if loop.dog else 0
     return replace(result, robot_stop=stopped, watchdog_stops=watchdog_stops, pace=state.pace)
 
 
-def _step(
-    s: _State,
-    sensor: Sensor,
-    controller: Controller,
-    drive: Drive,
-    timing: LoopTiming,
-    log: StepLog | None,
-    on_step: Callable[[int, float, Command], None] | None,
-    dog: Watchdog | None,
-    t0: float,
-) -> RunResult | None:
+@dataclass
+class _Loop:
+    """What a run's steps share: its parts, its clock and the time it started."""
+
+    sensor: Sensor | Seeing
+    controller: Controller
+    drive: Drive
+    timing: LoopTiming
+    observers: tuple[StepObserver, ...]
+    clock: Clock
+    t0: float
+    dog: Watchdog | None = None
+
+
+def _step(s: _State, run: _Loop) -> RunResult | None:
     """One step of the loop; the result that ends the run, or ``None`` to go on."""
+    timing, drive = run.timing, run.drive
     dt = timing.period_s
-    s.t = t = time.monotonic() - t0 if timing.realtime else s.k * dt
+    s.t = t = run.clock.now() - run.t0 if timing.realtime else s.k * dt
     if t > timing.duration_s + 1e-9:
         message = f"no convergence within {timing.duration_s:g} s"
         return RunResult(s.k, t - dt, StopReason.TIME_LIMIT, message, s.command)
     t_sense = time.perf_counter()
     try:
-        m = sensor.measure(t)
+        sight = sense(run.sensor, t)
     except SourceEnded as exc:
         return RunResult(s.k, t, StopReason.END_OF_FRAMES, str(exc), s.command)
     except InputError as exc:
         return RunResult(s.k, t, StopReason.CAMERA_LOST, f"camera lost: {exc}", s.command)
+    m = sight.measurement
     if timing.delay_samples:  # the command of this image acts that many samples later
         m = m.with_latency(m.latency_s + timing.delay_samples * dt)
     if slow := s.pace.step(t, m.latency_s):
         return RunResult(s.k, t, StopReason.TOO_SLOW, slow, s.command)
     t_control = time.perf_counter()
-    command = s.command = controller_command(controller, m)
+    command = s.command = controller_command(run.controller, m)
     s.steps = s.k + 1
     t_done = time.perf_counter()
     commanded, problem = safe_command(command, drive.limit)
@@ -344,11 +332,22 @@ def _step(
     if command.status is not Status.RUNNING or problem:
         s.pending = deque([(0.0, 0.0)] * timing.delay_samples)
         applied = (0.0, 0.0)
-    if log is not None:
+    if run.observers:
         spent = {"sense": t_control - t_sense, "control": t_done - t_control}
-        log.record(s.k, t, drive.truth(), m, command, commanded, applied, spent)
-    if on_step is not None:
-        on_step(s.k, t, command)
+        step = Step(
+            s.k,
+            t,
+            m,
+            command,
+            commanded,
+            applied,
+            sight.image,
+            sight.estimate,
+            drive.truth(),
+            {**m.timings, **spent},
+        )
+        for observer in run.observers:
+            observer.step(step)
     if problem:
         return RunResult(s.k + 1, t, StopReason.FAILED, problem, command)
     if command.status.terminal:
@@ -365,11 +364,11 @@ def _step(
     except RobotError as exc:
         return RunResult(s.k + 1, t, StopReason.ROBOT_LOST, str(exc), command)
     s.k += 1
-    if dog is not None:
-        wait = max(0.0, t0 + s.k * dt - time.monotonic())
+    if run.dog is not None:
+        wait = max(0.0, run.t0 + s.k * dt - run.clock.now())
         if applied == (0.0, 0.0):
-            dog.disarm()  # standing still: nothing to watch
+            run.dog.disarm()  # standing still: nothing to watch
         else:
-            dog.kick(grace_s=wait)
-        time.sleep(wait)
+            run.dog.kick(grace_s=wait)
+        run.clock.sleep(wait)
     return None

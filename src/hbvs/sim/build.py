@@ -14,7 +14,7 @@ from hbvs.core.camera import Camera
 from hbvs.core.errors import ConfigError, EstimationError
 from hbvs.core.geometry import Pose
 from hbvs.core.imageio import read_image
-from hbvs.runtime.loop import Sensor
+from hbvs.runtime.step import Sensor
 from hbvs.sim.model import ModelSensor
 from hbvs.sim.render import Renderer, SensorEffects
 from hbvs.sim.room import room_planes, room_points

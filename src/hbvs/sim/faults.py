@@ -1,12 +1,57 @@
-"""Camera faults for robustness studies.
+"""Faults for robustness studies.
 
-Dropped frames, an occluder, an exposure jump, bursts of outlier matches. Each is off by
-default and acts only inside its time window.
+Of the camera: dropped frames, an occluder, an exposure jump, bursts of outlier matches. Of the
+world: a kidnap, the robot carried away once. Each is off by default and acts only inside its
+time window.
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
 import numpy as np
+
+from hbvs.config.sections import FaultParams
+from hbvs.core.geometry import Pose, wrap_angle
+
+
+@dataclass
+class Kidnap:
+    """The robot carried away once, at the first step at or after ``at_s`` (a world event: the
+    simulator's drive applies it before it moves the robot on).
+
+    Attributes
+    ----------
+    at_s : float
+        When, seconds of simulated time.
+    move_m : tuple of float
+        ``(dx, dz)`` added to the position in the target frame, metres.
+    turn_deg : float
+        Added to the heading, degrees.
+    """
+
+    at_s: float
+    move_m: tuple[float, float]
+    turn_deg: float
+    done: bool = False
+
+    @classmethod
+    def from_faults(cls, faults: FaultParams) -> Kidnap | None:
+        """The kidnap of a ``[faults]`` table, if it has one."""
+        if faults.kidnap_at_s is None:
+            return None
+        dx, dz = faults.kidnap_move_m
+        return cls(faults.kidnap_at_s, (dx, dz), faults.kidnap_turn_deg)
+
+    def __call__(self, pose: Pose, t: float) -> Pose:
+        """The pose after the event at time ``t`` (s): moved once, then as it is."""
+        if self.done or t < self.at_s:
+            return pose
+        self.done = True
+        dx, dz = self.move_m
+        phi = float(wrap_angle(pose.phi + math.radians(self.turn_deg)))
+        return Pose(pose.x + dx, pose.z + dz, phi)
 
 
 def scramble_tiles(

@@ -3,25 +3,25 @@
 from __future__ import annotations
 
 import math
-import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from hbvs.config import SimConfig, dump_config
-from hbvs.control.base import Command, Controller
+from hbvs.config import SimConfig
+from hbvs.control.base import Controller
 from hbvs.control.factory import make_controller
-from hbvs.core.camera import Camera
 from hbvs.core.errors import ConfigError
 from hbvs.core.geometry import Pose, wrap_angle
-from hbvs.runtime.loop import LoopTiming, RunResult, run_loop
-from hbvs.runtime.observe import Observer, RunInfo, close_all, observing, start_observers
-from hbvs.runtime.runfolder import close_run_folder, open_run_folder
-from hbvs.runtime.shutdown import deferred_signals
-from hbvs.runtime.summary import run_summary
-from hbvs.sim.build import build_camera, build_scene, build_sensor, make_wall
+from hbvs.record.console import ProgressBar
+from hbvs.record.driver import Run, execute
+from hbvs.record.frames import ReplayRecording
+from hbvs.record.summary import RunSummary, SimOutcome, run_summary
+from hbvs.runtime.loop import LoopTiming, RunResult
+from hbvs.runtime.step import Observer, RunInfo
+from hbvs.sim.build import build_camera, build_sensor, make_wall
+from hbvs.sim.faults import Kidnap
+from hbvs.sim.observers import SimVideo, ViewWatch
 from hbvs.sim.world import BEHIND_CAMERA, SimDrive, World, visibility_problem
 
 
@@ -48,131 +48,6 @@ def pose_error(pose: Pose) -> tuple[float, float]:
     return math.hypot(pose.x, pose.z), abs(math.degrees(float(wrap_angle(pose.phi))))
 
 
-class ViewWatch:
-    """Counts, from the true pose, the steps where the target's centre is out of view.
-
-    The target's centre is the wall point on the target camera's optical axis; it is in view
-    when it projects inside the current image, in front of the camera.
-    """
-
-    def __init__(self, world: World) -> None:
-        self.world = world
-        self.out_of_view = 0
-        self.held = 0
-
-    def __call__(self, k: int, t: float, command: Command) -> None:
-        """Look at one step."""
-        from hbvs.sim.sensors import project
-
-        cam = self.world.camera
-        pix, front = project(cam, self.world.pose, self.world.wall.centre[None, :])
-        if not (front[0] and cam.contains(pix)[0]):
-            self.out_of_view += 1
-        if command.status.value == "hold":
-            self.held += 1
-
-
-def _record_hook(
-    sensor: object, camera: object, folder: Path, closers: list
-) -> Callable[[int, float, Command], None]:
-    """A step hook that saves each camera frame (image fidelity) for ``hbvs replay``."""
-    import cv2
-
-    from hbvs.core.camera_files import save_camera
-    from hbvs.runtime.sources import FrameRecorder
-    from hbvs.sim.sensors import ImageSensor
-
-    if not isinstance(sensor, ImageSensor):
-        raise ConfigError("recording frames needs the image fidelity")
-    frames = FrameRecorder(folder / "frames")
-    closers.append(frames.close)
-    cv2.imwrite(str(folder / "target.png"), sensor.estimator.target_image)
-    save_camera(camera, folder / "camera.yaml")
-
-    def hook(k: int, t: float, command: Command) -> None:
-        if sensor.last_image is not None and sensor.last_estimate is not None:
-            frames.write(t, sensor.last_image)
-
-    return hook
-
-
-def _kidnap_hook(config: SimConfig, world: World) -> Callable[[int, float, Command], None]:
-    """A step hook that carries the robot away once, at ``faults.kidnap_at_s``."""
-    faults = config.faults
-    done = [False]
-
-    def hook(k: int, t: float, command: Command) -> None:
-        if done[0] or faults.kidnap_at_s is None or t < faults.kidnap_at_s:
-            return
-        done[0] = True
-        p = world.pose
-        dx, dz = faults.kidnap_move_m
-        world.pose = Pose(
-            p.x + dx, p.z + dz, float(wrap_angle(p.phi + math.radians(faults.kidnap_turn_deg)))
-        )
-
-    return hook
-
-
-def _progress_hook(
-    config: SimConfig, closers: list[Callable[[], None]]
-) -> Callable[[int, float, Command], None]:
-    """A step hook that moves a progress bar on stderr."""
-    from tqdm import tqdm
-
-    total = int(config.loop.duration_s * config.loop.rate_hz) + 1
-    bar = tqdm(total=total, unit="step", desc=f"simulate ({config.fidelity})", leave=False)
-    closers.append(bar.close)
-    return lambda k, t, c: bar.update(1)
-
-
-def _observe(
-    config: SimConfig,
-    camera: Camera,
-    sensor: Any,
-    drive: SimDrive,
-    observers: Sequence[Observer],
-    hooks: list[Callable[[int, float, Command], None]],
-    closers: list[Callable[[], None]],
-) -> Any:
-    """Start the observers; returns the sensor the loop is to use (it keeps its measurement)."""
-    estimator = getattr(sensor, "estimator", None)
-    target = estimator.target_image if estimator is not None else None
-    info = RunInfo(config, camera, target, simulated=True)
-    start_observers(observers, info)
-    closers.append(lambda: close_all(observers))
-    watched, hook = observing(observers, sensor, drive.limit, drive.truth)
-    hooks.append(hook)
-    return watched
-
-
-def _video_hook(
-    config: SimConfig, world: World, sensor: object, path: Path, closers: list
-) -> Callable[[int, float, Command], None]:
-    """A step hook that writes one video frame per step."""
-    from hbvs.sim.render import Renderer
-    from hbvs.sim.sensors import ImageSensor, draw_camera_panel
-    from hbvs.sim.video import TopDownView, VideoWriter, compose
-
-    cam = world.camera
-    top = TopDownView(world.wall, world.start, cam.height, cam.hfov)
-    writer = VideoWriter(path, config.loop.rate_hz, (cam.width + cam.height, cam.height))
-    closers.append(writer.close)
-    renderer = None if isinstance(sensor, ImageSensor) else Renderer(build_scene(config).scene, cam)
-
-    def hook(k: int, t: float, command: Command) -> None:
-        if isinstance(sensor, ImageSensor):
-            panel = draw_camera_panel(sensor.last_image, sensor.last_estimate, cam)
-        else:
-            panel = draw_camera_panel(renderer.render(world.pose), None, cam)
-        caption = (
-            f"t {t:6.1f} s  v {command.v:+.3f} m/s  w {command.w:+.3f} rad/s  {command.status}"
-        )
-        writer.write(compose(panel, top.draw(world.pose), caption))
-
-    return hook
-
-
 def summarise(
     config: SimConfig,
     result: RunResult,
@@ -180,65 +55,26 @@ def summarise(
     controller: Controller,
     wall_s: float,
     watch: ViewWatch | None = None,
-) -> dict[str, Any]:
-    """The ``summary.json`` of a simulated run: the run's summary and the ground truth (and,
-    with the run's ``watch``, whether the target stayed in view).
+) -> RunSummary:
+    """The summary of a simulated run: the run's summary and the ground truth (and, with the
+    run's ``watch``, whether the target stayed in view).
     """
     pos_err, head_err = pose_error(final)
     reached = pos_err <= config.success.position_m and head_err <= config.success.heading_deg
-    summary = run_summary(result, controller, config, wall_s, clock="sim")
-    summary.update(
-        {
-            "reached_target": reached,
-            "fidelity": config.fidelity,
-            "delay_samples": config.loop.delay_samples,
-            "start": config.start.model_dump(),
-            "final_pose": {
-                "x_m": final.x,
-                "z_m": final.z,
-                "phi_deg": math.degrees(final.phi),
-            },
-            "final_error": {"position_m": pos_err, "heading_deg": head_err},
-            "success_tolerance": config.success.model_dump(),
-            "steps_per_s": result.iterations / wall_s if wall_s > 0 else None,
-        }
+    sim = SimOutcome(
+        fidelity=config.fidelity,
+        delay_samples=config.loop.delay_samples,
+        start=config.start.model_dump(),
+        final_pose=final,
+        position_error_m=pos_err,
+        heading_error_deg=head_err,
+        reached_target=reached,
+        success_tolerance=config.success.model_dump(),
+        steps_per_s=result.iterations / wall_s if wall_s > 0 else None,
+        steps_out_of_view=watch.out_of_view if watch is not None else None,
+        steps_without_measurement=watch.held if watch is not None else None,
     )
-    if watch is not None:
-        summary["target_in_view"] = watch.out_of_view == 0
-        summary["steps_out_of_view"] = watch.out_of_view
-        summary["steps_without_measurement"] = watch.held
-    return summary
-
-
-def _attach(
-    config: SimConfig,
-    world: World,
-    sensor: Any,
-    drive: SimDrive,
-    hooks: list[Callable[[int, float, Command], None]],
-    closers: list[Callable[[], None]],
-    progress: bool,
-    video: Path | None,
-    record: Path | None,
-    observers: Sequence[Observer],
-) -> Any:
-    """Add the progress bar, video, frame recording and observers to ``hooks``; returns the
-    sensor the loop is to use. What was opened before a failure is closed again.
-    """
-    try:
-        if progress:
-            hooks.append(_progress_hook(config, closers))
-        if video is not None:
-            hooks.append(_video_hook(config, world, sensor, Path(video), closers))
-        if record is not None:
-            hooks.append(_record_hook(sensor, world.camera, Path(record), closers))
-        if observers:
-            sensor = _observe(config, world.camera, sensor, drive, observers, hooks, closers)
-    except BaseException:
-        for close in closers:
-            close()
-        raise
-    return sensor
+    return run_summary(result, controller, config, wall_s, clock="sim", sim=sim)
 
 
 def simulate(
@@ -246,12 +82,11 @@ def simulate(
     out_dir: Path | None = None,
     *,
     figures: bool = True,
-    on_step: Callable[[int, float, Command], None] | None = None,
     video: Path | None = None,
     progress: bool = False,
     record: Path | None = None,
     observers: Sequence[Observer] = (),
-) -> dict[str, Any]:
+) -> RunSummary:
     """Run one simulation; with ``out_dir``, write its run folder.
 
     The run folder holds ``config.toml`` (the resolved configuration), ``log.csv`` (one row a
@@ -259,11 +94,11 @@ def simulate(
     ``video`` an MP4 of the camera view beside the path is written; ``progress`` shows a bar on
     stderr; ``record`` (image fidelity) saves every camera frame, the target image and the
     camera's calibration to a folder that ``hbvs replay`` reads; ``observers`` (recorders such as
-    a ROS 2 bag writer, :mod:`hbvs.runtime.observe`) see every step and are closed at the end.
+    a ROS 2 bag writer, :mod:`hbvs.runtime.step`) see every step and are closed at the end.
 
     Returns
     -------
-    dict
+    RunSummary
         The summary (as written to ``summary.json``).
 
     Raises
@@ -280,44 +115,25 @@ def simulate(
     # idealised continuous ones (the default) any move
     resolution = config.robot.resolution() if config.robot.whole_steps else None
     controller = make_controller(config.controller, camera, resolution)
-    drive = SimDrive(world, config.robot.drive(), config.robot.whole_steps)
-    log = None
-    if out_dir is not None:
-        log = open_run_folder(out_dir, dump_config(config), controller.telemetry_fields)
+    kidnap = Kidnap.from_faults(config.faults)
+    events = [kidnap] if kidnap is not None else []
+    drive = SimDrive(world, config.robot.drive(), config.robot.whole_steps, events)
     watch = ViewWatch(world)
-    hooks: list[Callable[[int, float, Command], None]] = [watch]
-    if config.faults.kidnap_at_s is not None:
-        hooks.append(_kidnap_hook(config, world))
-    if on_step:
-        hooks.append(on_step)
-    closers: list[Callable[[], None]] = []
-    try:
-        sensor = _attach(
-            config, world, sensor, drive, hooks, closers, progress, video, record, observers
-        )
-    except BaseException:
-        if log is not None:
-            log.close()
-        raise
+    shown: list[Observer] = [watch]
+    if progress:
+        shown.append(ProgressBar(f"simulate ({config.fidelity})"))
+    if video is not None:
+        shown.append(SimVideo(Path(video), config, world))
+    if record is not None:
+        shown.append(ReplayRecording(Path(record)))
+    shown.extend(observers)
+    estimator = getattr(sensor, "estimator", None)
+    target = estimator.target_image if estimator is not None else None
+    info = RunInfo(config, camera, target, simulated=True)
+    timing = LoopTiming.from_config(config.loop)
+    run = Run(info, sensor, controller, drive, timing, out_dir, figures, shown)
 
-    def step(k: int, t: float, command: Command) -> None:
-        for hook in hooks:
-            hook(k, t, command)
+    def finish(result: RunResult, wall_s: float) -> RunSummary:
+        return summarise(config, result, world.pose, controller, wall_s, watch)
 
-    started = time.perf_counter()
-    result = None
-    try:
-        result = run_loop(sensor, controller, drive, LoopTiming.from_config(config.loop), log, step)
-    finally:
-        # the log, the video and the summary are written whole: a stop signal now waits for them
-        with deferred_signals():
-            if log is not None:
-                log.close()
-            for close in closers:
-                close()
-            if result is not None:
-                wall_s = time.perf_counter() - started
-                summary = summarise(config, result, world.pose, controller, wall_s, watch)
-                if out_dir is not None:
-                    close_run_folder(out_dir, summary, figures)
-    return summary
+    return execute(run, finish)

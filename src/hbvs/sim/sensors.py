@@ -18,6 +18,7 @@ from hbvs.core.camera import Camera
 from hbvs.core.errors import EstimationError
 from hbvs.core.geometry import Pose, rotation
 from hbvs.core.measurement import Measurement
+from hbvs.runtime.step import Sight
 from hbvs.sim.faults import scramble_tiles
 from hbvs.sim.render import Renderer, SensorEffects
 from hbvs.sim.world import World
@@ -74,7 +75,6 @@ class ImageSensor:
         self.effects = effects
         self.faults = faults
         self.rng = rng
-        self.last_image: np.ndarray | None = None
         self.last_estimate: Estimate | None = None
 
     def image(self, t: float) -> np.ndarray:
@@ -91,14 +91,18 @@ class ImageSensor:
             img = scramble_tiles(img, self.faults.outlier_burst_fraction, self.rng)
         return img
 
+    def sense(self, t: float) -> Sight:
+        """The image at time ``t``, its estimate and measurement (a dropped frame has none)."""
+        if self.faults.dropped(self.rng):
+            self.last_estimate = None
+            return Sight(Measurement.invalid(t, "frame dropped"))
+        image = self.image(t)
+        estimate = self.last_estimate = self.estimator.estimate(image, t)
+        return Sight(estimate.measurement, image, estimate)
+
     def measure(self, t: float) -> Measurement:
         """The measurement of the image at time ``t``."""
-        if self.faults.dropped(self.rng):
-            self.last_estimate = self.last_image = None  # a dropped frame has no image
-            return Measurement.invalid(t, "frame dropped")
-        self.last_image = self.image(t)
-        self.last_estimate = self.estimator.estimate(self.last_image, t)
-        return self.last_estimate.measurement
+        return self.sense(t).measurement
 
 
 class PointsSensor:
@@ -213,13 +217,13 @@ class PointsSensor:
 
         return corners
 
-    def measure(self, t: float) -> Measurement:
-        """The measurement at the world's current pose."""
+    def sense(self, t: float) -> Sight:
+        """The measurement at the world's current pose, with the estimate behind it (no image)."""
         frame = self._frame
         self._frame += 1
-        self.last_estimate = None  # nothing of this frame yet (observers must not see the last)
+        self.last_estimate = None  # nothing of this frame yet
         if self.faults.dropped(self.rng):
-            return Measurement.invalid(t, "frame dropped")
+            return Sight(Measurement.invalid(t, "frame dropped"))
         m = self._matches(t)
         self.last_matches = m
         try:
@@ -227,10 +231,15 @@ class PointsSensor:
                 m.target, m.current, self.homography, (self.camera.width, self.camera.height)
             )
         except EstimationError as exc:
-            return Measurement.invalid(t, str(exc))
-        est = self.interpreter.interpret(t, frame, fit.H, fit, m, self._rig_corners())
-        self.last_estimate = est
-        return est.measurement
+            return Sight(Measurement.invalid(t, str(exc)))
+        est = self.last_estimate = self.interpreter.interpret(
+            t, frame, fit.H, fit, m, self._rig_corners()
+        )
+        return Sight(est.measurement, None, est)
+
+    def measure(self, t: float) -> Measurement:
+        """The measurement at the world's current pose."""
+        return self.sense(t).measurement
 
 
 def sample_wall_points(

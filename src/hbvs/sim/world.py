@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -10,6 +11,7 @@ import numpy as np
 from hbvs.core.camera import Camera
 from hbvs.core.errors import ConfigError
 from hbvs.core.geometry import Pose, homography_from_pose, plane_normal, rotation
+from hbvs.core.lifetime import Stopping
 from hbvs.robot.diffdrive import DiffDrive
 from hbvs.robot.unicycle import integrate_unicycle
 
@@ -109,7 +111,7 @@ class World:
         )
 
 
-class SimDrive:
+class SimDrive(Stopping):
     """The simulator's drive: the unicycle moves the world's pose, within wheel limits.
 
     With ``whole_steps`` the wheels behave as the e-puck's stepper motors do: the speed each
@@ -125,12 +127,23 @@ class SimDrive:
         Wheel geometry and limits.
     whole_steps : bool
         Quantise the wheels to whole motor steps (default: continuous wheels).
+    events : sequence of callable
+        World events (:class:`~hbvs.sim.faults.Kidnap`): ``event(pose, t) -> pose``, applied
+        in order at each step's time ``t = k dt`` before the robot moves on.
     """
 
-    def __init__(self, world: World, robot: DiffDrive, whole_steps: bool = False) -> None:
+    def __init__(
+        self,
+        world: World,
+        robot: DiffDrive,
+        whole_steps: bool = False,
+        events: Sequence[Callable[[Pose, float], Pose]] = (),
+    ) -> None:
         self.world = world
         self.robot = robot
         self.whole_steps = whole_steps
+        self.events = tuple(events)
+        self.steps = 0
         self.stopped = False
         self._owed = (0.0, 0.0)  # fractions of a step each wheel has been commanded, not moved
 
@@ -139,7 +152,10 @@ class SimDrive:
         return self.robot.limit(v, w)
 
     def apply(self, v: float, w: float, dt: float) -> None:
-        """Drive at ``(v, w)`` for ``dt`` seconds (exact arc)."""
+        """Drive at ``(v, w)`` for ``dt`` seconds (exact arc), after the step's world events."""
+        for event in self.events:
+            self.world.pose = event(self.world.pose, self.steps * dt)
+        self.steps += 1
         if self.whole_steps and dt > 0:
             v, w = self._stepped(v, w, dt)
         self.world.pose = integrate_unicycle(self.world.pose, v, w, dt)

@@ -4,7 +4,8 @@ A run counts as a success when the robot ends within the success tolerance of th
 target's centre stayed in view at every step, and the run converged within its time limit.
 This module plans a sweep (:func:`plan_sweep`); :mod:`hbvs.studies.sweep_run` runs it, on the
 local cores (a process pool) or on an existing Dask distributed cluster, and is re-exported
-here (:func:`run_sweep`, :func:`execute`, :func:`run_task`, :class:`Task`).
+here (:func:`run_sweep`, :func:`execute`, :func:`run_task`), as is what a run is and the row
+it leaves (:class:`Task`, ``ROW_FIELDS``, from the leaf :mod:`hbvs.studies.rows`).
 """
 
 from __future__ import annotations
@@ -21,14 +22,8 @@ from hbvs.core.errors import ConfigError
 from hbvs.core.geometry import Pose, homography_from_pose, transfer_points
 from hbvs.core.tomlio import deep_merge
 from hbvs.sim.build import make_wall
-from hbvs.studies.sweep_run import (
-    ROW_FIELDS,
-    SweepInterrupted,
-    Task,
-    execute,
-    run_sweep,
-    run_task,
-)
+from hbvs.studies.rows import ROW_FIELDS, Task
+from hbvs.studies.sweep_run import SweepInterrupted, execute, run_sweep, run_task
 
 __all__ = [
     "ROW_FIELDS",

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import json
 from collections.abc import Sequence
 from pathlib import Path
@@ -10,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from hbvs.studies.sweep import ROW_FIELDS
+from hbvs.studies.rows import write_rows
 
 
 def _stats(values: Sequence[float]) -> dict[str, float | None]:
@@ -45,15 +44,6 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
 def _searched(row: dict[str, Any]) -> bool:
     """Whether a run needed to search for the target (rows of older sweeps never did)."""
     return bool(int(row.get("searches") or 0))
-
-
-def write_rows(path: Path, rows: Sequence[dict[str, Any]]) -> None:
-    """The per-run CSV."""
-    with Path(path).open("w", newline="", encoding="utf-8") as f:
-        w = csv.DictWriter(f, fieldnames=ROW_FIELDS)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: r.get(k) for k in ROW_FIELDS})
 
 
 def table(summary: dict[str, Any]) -> str:

@@ -9,19 +9,18 @@ killed sweep leaves its finished rows.
 
 from __future__ import annotations
 
-import csv
 import multiprocessing
 import os
 import signal
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from hbvs.config import SimConfig
 from hbvs.core.errors import ConfigError
+from hbvs.runtime.loop import StopReason
 from hbvs.runtime.shutdown import (
     Signalled,
     deferred_signals,
@@ -29,45 +28,17 @@ from hbvs.runtime.shutdown import (
     interrupt_signal,
     signal_name,
 )
+from hbvs.studies.rows import ROW_FIELDS, RowSink, Task, task_row
+from hbvs.studies.sweep_report import write_outputs
 
-
-@dataclass(frozen=True)
-class Task:
-    """One run of a sweep."""
-
-    variant: str
-    config: dict[str, Any]
-    x_m: float
-    z_m: float
-    phi_deg: float
-    seed: int
-    needs_view: bool = True
-    """Success also needs the target's centre in view at every step (no search)."""
-
-
-ROW_FIELDS = (
-    "controller",
-    "x_m",
-    "z_m",
-    "phi_deg",
-    "seed",
-    "success",
-    "reached_target",
-    "converged",
-    "stop_reason",
-    "final_position_m",
-    "final_heading_deg",
-    "time_s",
-    "target_in_view",
-    "steps_out_of_view",
-    "target_lost",
-    "reversals",
-    "corrections",
-    "searches",
-    "search_time_s",
-    "case",
-    "wall_time_s",
-)
+__all__ = [
+    "ROW_FIELDS",
+    "SweepInterrupted",
+    "Task",
+    "execute",
+    "run_sweep",
+    "run_task",
+]
 
 
 def run_task(task: Task) -> dict[str, Any]:
@@ -76,34 +47,9 @@ def run_task(task: Task) -> dict[str, Any]:
 
     config = SimConfig.model_validate(task.config)
     s = simulate(config, None, figures=False)
-    if s["stop_reason"] == "interrupted":  # in this process: the sweep stops, the run is no row
-        raise Signalled(signal.Signals[s["signal"]] if s.get("signal") else signal.SIGINT)
-    e = s["final_error"]
-    in_view = s["target_in_view"] or not task.needs_view
-    success = bool(s["reached_target"] and in_view and s["converged"])
-    return {
-        "controller": task.variant,
-        "x_m": task.x_m,
-        "z_m": task.z_m,
-        "phi_deg": task.phi_deg,
-        "seed": task.seed,
-        "success": success,
-        "reached_target": s["reached_target"],
-        "converged": s["converged"],
-        "stop_reason": s["stop_reason"],
-        "final_position_m": e["position_m"],
-        "final_heading_deg": e["heading_deg"],
-        "time_s": s["sim_time_s"],
-        "target_in_view": s["target_in_view"],
-        "steps_out_of_view": s["steps_out_of_view"],
-        "target_lost": s["stop_reason"] == "target lost" or not in_view,
-        "reversals": s["reversals"],
-        "corrections": s.get("corrections"),
-        "searches": s.get("searches", 0),
-        "search_time_s": s.get("search_time_s", 0.0),
-        "case": s["case"],
-        "wall_time_s": s["wall_time_s"],
-    }
+    if s.stop_reason is StopReason.INTERRUPTED:  # in this process: the sweep stops, no row
+        raise Signalled(signal.Signals[s.signal] if s.signal else signal.SIGINT)
+    return task_row(task, s)
 
 
 class SweepInterrupted(Signalled):
@@ -255,7 +201,7 @@ def run_sweep(
     """
     started = time.perf_counter()
     stopped: SweepInterrupted | None = None
-    with _RowSink(Path(out_dir) / "runs.csv") as sink:
+    with RowSink(Path(out_dir) / "runs.csv") as sink:
 
         def arrived(row: dict[str, Any]) -> None:
             sink.write(row)
@@ -277,30 +223,8 @@ def run_sweep(
             "scheduler": scheduler,
             "wall_time_s": time.perf_counter() - started,
         }
-        from hbvs.studies.sweep_report import write_outputs
-
         summary = write_outputs(Path(out_dir), rows, info)
     if stopped is not None:
         stopped.detail += f"; the finished runs and their summary are in {out_dir}"
         raise stopped
     return summary
-
-
-class _RowSink:
-    """``runs.csv`` written a row at a time, flushed, as the runs finish."""
-
-    def __init__(self, path: Path) -> None:
-        self._file = path.open("w", newline="", encoding="utf-8")
-        self._writer = csv.DictWriter(self._file, fieldnames=ROW_FIELDS)
-        self._writer.writeheader()
-        self._file.flush()
-
-    def write(self, row: dict[str, Any]) -> None:
-        self._writer.writerow({k: row.get(k) for k in ROW_FIELDS})
-        self._file.flush()
-
-    def __enter__(self) -> _RowSink:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self._file.close()

@@ -1,0 +1,42 @@
+"""Context-manager lifetimes for what a run opens: a source is closed, a drive stopped, on
+leaving its ``with`` block however it is left (``contextlib.ExitStack`` composes them).
+"""
+
+from __future__ import annotations
+
+from types import TracebackType
+from typing import Self
+
+
+class Closing:
+    """``with source:`` closes the source on leaving (subclasses define ``close``)."""
+
+    def close(self) -> None:
+        """Release what is held."""
+        raise NotImplementedError
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(
+        self, t: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.close()
+
+
+class Stopping:
+    """``with drive:`` stops the robot on leaving (subclasses define ``stop``); the link it
+    drives over is its owner's to close.
+    """
+
+    def stop(self) -> bool | None:
+        """Stop the robot now."""
+        raise NotImplementedError
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(
+        self, t: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.stop()

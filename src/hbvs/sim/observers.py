@@ -1,0 +1,101 @@
+"""Observers only a simulation has: the target's visibility from the truth, and the video of the
+camera view beside the path.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from hbvs.config import SimConfig
+from hbvs.control.base import Status
+from hbvs.runtime.step import RunInfo, Step
+from hbvs.sim.world import World
+
+
+class ViewWatch:
+    """Counts, from the true pose, the steps where the target's centre is out of view, and the
+    steps the controller held for want of a measurement.
+
+    The target's centre is the wall point on the target camera's optical axis; it is in view
+    when it projects inside the current image, in front of the camera.
+    """
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        self.out_of_view = 0
+        self.held = 0
+
+    def start(self, run: RunInfo) -> None:
+        """Nothing to do."""
+
+    def step(self, step: Step) -> None:
+        """Look at one step."""
+        from hbvs.sim.sensors import project
+
+        cam = self.world.camera
+        pose = step.truth if step.truth is not None else self.world.pose
+        pix, front = project(cam, pose, self.world.wall.centre[None, :])
+        if not (front[0] and cam.contains(pix)[0]):
+            self.out_of_view += 1
+        if step.command.status is Status.HOLD:
+            self.held += 1
+
+    def close(self) -> None:
+        """Nothing to do."""
+
+
+class SimVideo:
+    """An MP4 of the run: the camera view (the step's image and matches in the image fidelity,
+    a rendering of the true pose otherwise) beside a top-down drawing of the path.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The MP4 to write.
+    config : SimConfig
+        The run's configuration (rate, scene, fidelity).
+    world : World
+        The simulated world (wall, camera, start).
+    """
+
+    def __init__(self, path: Path, config: SimConfig, world: World) -> None:
+        self.path = Path(path)
+        self.config = config
+        self.world = world
+        self._writer = None
+        self._top = None
+        self._renderer = None
+
+    def start(self, run: RunInfo) -> None:
+        """Open the video writer (and, outside the image fidelity, a renderer)."""
+        from hbvs.sim.build import build_scene
+        from hbvs.sim.render import Renderer
+        from hbvs.sim.video import TopDownView, VideoWriter
+
+        cam = self.world.camera
+        self._top = TopDownView(self.world.wall, self.world.start, cam.height, cam.hfov)
+        self._writer = VideoWriter(
+            self.path, self.config.loop.rate_hz, (cam.width + cam.height, cam.height)
+        )
+        if self.config.fidelity != "image":
+            self._renderer = Renderer(build_scene(self.config).scene, cam)
+
+    def step(self, step: Step) -> None:
+        """Write one frame."""
+        from hbvs.sim.sensors import draw_camera_panel
+        from hbvs.sim.video import compose
+
+        cam, pose, command = self.world.camera, step.truth, step.command
+        if self._renderer is None:
+            panel = draw_camera_panel(step.image, step.estimate, cam)
+        else:
+            panel = draw_camera_panel(self._renderer.render(pose), None, cam)
+        caption = (
+            f"t {step.t:6.1f} s  v {command.v:+.3f} m/s  w {command.w:+.3f} rad/s  {command.status}"
+        )
+        self._writer.write(compose(panel, self._top.draw(pose), caption))
+
+    def close(self) -> None:
+        """Finish the file."""
+        if self._writer is not None:
+            self._writer.close()

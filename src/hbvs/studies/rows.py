@@ -1,0 +1,126 @@
+"""A sweep's row: one run's task, the columns of ``runs.csv``, a row from a run's summary.
+
+A leaf: it imports no other studies module, so that planning (:mod:`hbvs.studies.sweep`),
+running (:mod:`hbvs.studies.sweep_run`) and reporting (:mod:`hbvs.studies.sweep_report`) all
+build on it without importing each other in a circle.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
+
+from hbvs.record.summary import RunSummary
+from hbvs.runtime.loop import StopReason
+
+
+@dataclass(frozen=True)
+class Task:
+    """One run of a sweep."""
+
+    variant: str
+    config: dict[str, Any]
+    x_m: float
+    z_m: float
+    phi_deg: float
+    seed: int
+    needs_view: bool = True
+    """Success also needs the target's centre in view at every step (no search)."""
+
+
+ROW_FIELDS = (
+    "controller",
+    "x_m",
+    "z_m",
+    "phi_deg",
+    "seed",
+    "success",
+    "reached_target",
+    "converged",
+    "stop_reason",
+    "final_position_m",
+    "final_heading_deg",
+    "time_s",
+    "target_in_view",
+    "steps_out_of_view",
+    "target_lost",
+    "reversals",
+    "corrections",
+    "searches",
+    "search_time_s",
+    "case",
+    "wall_time_s",
+)
+
+
+def task_row(task: Task, s: RunSummary) -> dict[str, Any]:
+    """The CSV row of a task's run, from the run's summary ``s`` (a simulation's: with truth)."""
+    truth = s.sim
+    if truth is None:
+        raise ValueError("a sweep row needs a simulated run's summary (with its truth)")
+    in_view = bool(truth.target_in_view) or not task.needs_view
+    success = bool(truth.reached_target and in_view and s.converged)
+    return {
+        "controller": task.variant,
+        "x_m": task.x_m,
+        "z_m": task.z_m,
+        "phi_deg": task.phi_deg,
+        "seed": task.seed,
+        "success": success,
+        "reached_target": truth.reached_target,
+        "converged": s.converged,
+        "stop_reason": s.stop_reason.value,
+        "final_position_m": truth.position_error_m,
+        "final_heading_deg": truth.heading_error_deg,
+        "time_s": s.end_time_s,
+        "target_in_view": truth.target_in_view,
+        "steps_out_of_view": truth.steps_out_of_view,
+        "target_lost": s.stop_reason is StopReason.TARGET_LOST or not in_view,
+        "reversals": s.reversals,
+        "corrections": s.state.get("corrections"),
+        "searches": s.state.get("searches", 0),
+        "search_time_s": s.state.get("search_time_s", 0.0),
+        "case": s.case,
+        "wall_time_s": s.wall_time_s,
+    }
+
+
+def _writer(f: IO[str]) -> csv.DictWriter[str]:
+    w = csv.DictWriter(f, fieldnames=ROW_FIELDS)
+    w.writeheader()
+    return w
+
+
+def _cells(row: dict[str, Any]) -> dict[str, Any]:
+    return {k: row.get(k) for k in ROW_FIELDS}
+
+
+def write_rows(path: Path, rows: Sequence[dict[str, Any]]) -> None:
+    """The per-run CSV."""
+    with Path(path).open("w", newline="", encoding="utf-8") as f:
+        w = _writer(f)
+        for r in rows:
+            w.writerow(_cells(r))
+
+
+class RowSink:
+    """``runs.csv`` written a row at a time, flushed, as the runs finish."""
+
+    def __init__(self, path: Path) -> None:
+        self._file = Path(path).open("w", newline="", encoding="utf-8")
+        self._writer = _writer(self._file)
+        self._file.flush()
+
+    def write(self, row: dict[str, Any]) -> None:
+        """Append one row, and flush it."""
+        self._writer.writerow(_cells(row))
+        self._file.flush()
+
+    def __enter__(self) -> RowSink:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._file.close()
