@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from hbvs.core.camera import Camera
-from hbvs.core.geometry import Pose, homography_from_pose, transfer_distance
+from hbvs.core.geometry import Pose, homography_from_pose, transfer_distance, transfer_points
 from hbvs.core.imageio import read_image, to_grey
 from hbvs.sim.render import Renderer, SensorEffects
 from hbvs.sim.scene import Scene, load_texture, wall_plane
@@ -393,3 +393,19 @@ def test_estimate_reports_the_pass_it_kept():
     )
     unrefined = Estimator(target, camera, EstimatorParams(refine_passes=0)).estimate(current)
     assert unrefined.refinements == ()
+
+
+def test_without_the_guard_the_residual_of_all_tracks_is_kept(rng):
+    # the tracks the guard refuses (the held-out ones contradict the rest): without it, nothing
+    # is held out and the residual homography is fitted to all of them
+    src = _tracks(rng)
+    dst = src + rng.normal(0, 0.02, src.shape)
+    fitted = np.arange(len(src)) % HOLD_OUT_EVERY != HOLD_OUT_EVERY - 1
+    shift = np.array([0.6, -0.3])
+    dst[fitted] += shift
+    assert judge_tracks(src, dst, 15)[0] is None
+    R, verdict = judge_tracks(src, dst, 15, guard=False)
+    assert verdict.accepted and R is not None and verdict.held_out == 0
+    moved = (transfer_points(R, src) - src).mean(axis=0)
+    assert moved == pytest.approx(shift * fitted.mean(), abs=0.03)  # all tracks, alike
+    assert judge_tracks(src[:10], dst[:10], 15, guard=False)[0] is None  # too few tracks

@@ -10,14 +10,17 @@ import numpy as np
 import pytest
 
 from hbvs.config import resolve_config
+from hbvs.core.camera import Camera
 from hbvs.core.geometry import Pose, homography_from_pose, transfer_distance, transfer_points
 from hbvs.sim.build import build_camera, build_scene
 from hbvs.sim.render import Renderer, SensorEffects
 from hbvs.vision.estimator import Estimator, EstimatorParams
 from hbvs.vision.params import TrackingParams
+from hbvs.vision.refine import HOLD_OUT_EVERY, TargetCorners, refine_passes
 from hbvs.vision.tracking import TrackingEstimator, make_estimator, motion_px, predict
 
 from ..scenes import CAMERA, image, wall_renderer
+from .test_refine import warped_pair
 
 TARGET = Pose(0.0, 0.0, 0.0)
 
@@ -189,3 +192,49 @@ def test_frontend_is_selectable_and_tracking_is_the_default():
     )
     features = EstimatorParams(frontend="features")
     assert type(make_estimator(image("wall", TARGET), CAMERA, features)) is Estimator
+
+
+def _zoomed_start():
+    """Graffiti zoomed 2.5x and turned 15 deg (320 x 240), and a start a half pixel off."""
+    target, current, H_true = warped_pair("graffiti", (320, 240), 2.5, 15)
+    shift = np.array([[1.0, 0.0, 0.4], [0.0, 1.0, -0.3], [0.0, 0.0, 1.0]])
+    start = shift @ H_true
+    camera = Camera.from_fov(320, 240, 60.0)
+    return TrackingEstimator(target, camera, EstimatorParams()), target, current, H_true, start
+
+
+def test_registration_is_the_refinement_and_right_when_zoomed_in():
+    """Registering a frame to the target is the full front end's refinement itself: the same
+    homography as its passes on the same inputs, and, zoomed in, corners chosen in target pixels
+    (a margin counted in the current image lets their windows straddle the black border of the
+    warped frame: 1.7 px off here)."""
+    trk, target, current, H_true, start = _zoomed_start()
+    fit, matches = trk._register(current, start)
+    assert transfer_distance(fit.H, H_true, trk.camera.corners()) < 0.4
+    corners = TargetCorners(target, np.full(target.shape, 255, np.uint8))
+    passes = refine_passes(corners, current, start, 15, EstimatorParams().refine_passes)
+    assert np.array_equal(fit.H, passes[-1].H)
+    assert np.array_equal(matches.target, passes[-1].target_points)
+
+
+def test_registration_keeps_the_start_the_held_out_tracks_favour(monkeypatch):
+    """The held-out guard judges a registration as it judges a refinement; at rest (no guard)
+    the frame's own tracks decide."""
+    import hbvs.vision.refine as refine
+
+    trk, _, current, _, start = _zoomed_start()
+    real_track = refine.track
+
+    def contradicted(target_grey, warped, points):
+        # the fitted tracks moved half a pixel, the held-out ones kept still: no residual wins
+        src, dst = real_track(target_grey, warped, points)
+        held = np.arange(len(src)) % HOLD_OUT_EVERY == HOLD_OUT_EVERY - 1
+        out = dst + np.array([0.5, 0.0])
+        out[held] = src[held]
+        return src, out
+
+    monkeypatch.setattr(refine, "track", contradicted)
+    guarded, _ = trk._register(current, start)
+    assert np.array_equal(guarded.H, start)
+    at_rest, _ = trk._register(current, start, guard=False)
+    assert not np.allclose(at_rest.H, start, atol=1e-3)

@@ -8,11 +8,10 @@ from types import TracebackType
 from typing import Self
 
 
-class Closing:
-    """``with source:`` closes the source on leaving (subclasses define ``close``)."""
+class _Lifetime:
+    """``with thing:`` ends the thing on leaving, by :meth:`_end`."""
 
-    def close(self) -> None:
-        """Release what is held."""
+    def _end(self) -> None:
         raise NotImplementedError
 
     def __enter__(self) -> Self:
@@ -21,10 +20,21 @@ class Closing:
     def __exit__(
         self, t: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None
     ) -> None:
+        self._end()
+
+
+class Closing(_Lifetime):
+    """``with source:`` closes the source on leaving (subclasses define ``close``)."""
+
+    def close(self) -> None:
+        """Release what is held."""
+        raise NotImplementedError
+
+    def _end(self) -> None:
         self.close()
 
 
-class Stopping:
+class Stopping(_Lifetime):
     """``with drive:`` stops the robot on leaving (subclasses define ``stop``); the link it
     drives over is its owner's to close.
     """
@@ -33,10 +43,5 @@ class Stopping:
         """Stop the robot now."""
         raise NotImplementedError
 
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(
-        self, t: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None
-    ) -> None:
+    def _end(self) -> None:
         self.stop()

@@ -11,11 +11,12 @@ import cv2
 import numpy as np
 
 from hbvs.core.errors import ConfigError, InputError
+from hbvs.core.lifetime import Closing
 from hbvs.runtime.step import RunInfo, Step
 from hbvs.sources.frames import TIMESTAMPS
 
 
-class FrameRecorder:
+class FrameRecorder(Closing):
     """Write frames to a folder with ``timestamps.csv``, as
     :class:`~hbvs.sources.frames.FolderSource` reads them.
 
@@ -59,12 +60,6 @@ class FrameRecorder:
     def close(self) -> None:
         """Close the timestamps file."""
         self._f.close()
-
-    def __enter__(self) -> FrameRecorder:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
 
 class ReplayRecording:

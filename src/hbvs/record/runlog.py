@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import IO
 
 from hbvs.core.errors import InputError
+from hbvs.core.lifetime import Closing
 from hbvs.runtime.step import Step
 
 #: Timed stages of a step: the loop's own (sense, control) and the front end's.
@@ -64,7 +65,7 @@ def _fmt(value: object) -> str:
     return str(value)
 
 
-class RunLog:
+class RunLog(Closing):
     """A CSV log whose rows reach the disk as they are written (a crash keeps every step done).
 
     Parameters
@@ -118,12 +119,6 @@ class RunLog:
         """Close the file (rows already written are on disk either way)."""
         if not self._file.closed:
             self._file.close()
-
-    def __enter__(self) -> RunLog:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
 
 #: Columns that hold numbers (or nothing) in every log; a row where one does not is damaged.

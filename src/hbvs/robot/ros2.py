@@ -27,6 +27,7 @@ from typing import Any
 
 from hbvs.core.errors import HbvsWarning, RobotError
 from hbvs.core.geometry import Pose
+from hbvs.core.lifetime import Stopping
 from hbvs.robot.diffdrive import DiffDrive
 
 #: The message type a ``TwistStamped`` subscriber advertises in the ROS graph.
@@ -76,7 +77,7 @@ def publishers_all_reliable(node: Any, topic: str, wait_s: float) -> bool:
         time.sleep(0.05)
 
 
-class Ros2Drive:
+class Ros2Drive(Stopping):
     """Publishes the loop's commands as ``Twist`` (or ``TwistStamped``) messages.
 
     Parameters

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from types import TracebackType
 
 import cv2
 import numpy as np
 
 from hbvs.core.errors import ConfigError
 from hbvs.core.geometry import Pose
+from hbvs.core.lifetime import Closing
 from hbvs.sim.world import Wall
 
 
@@ -71,7 +71,7 @@ class TopDownView:
         return img
 
 
-class VideoWriter:
+class VideoWriter(Closing):
     """Frames to an H.264 MP4 through imageio-ffmpeg (its bundled ffmpeg).
 
     Raises
@@ -111,14 +111,6 @@ class VideoWriter:
         if self._gen is not None:
             self._gen.close()
             self._gen = None
-
-    def __enter__(self) -> VideoWriter:
-        return self
-
-    def __exit__(
-        self, t: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None
-    ) -> None:
-        self.close()
 
 
 def compose(camera_panel: np.ndarray, top: np.ndarray, caption: str) -> np.ndarray:

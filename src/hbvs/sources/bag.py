@@ -23,6 +23,7 @@ import numpy as np
 from hbvs.core.camera import Camera
 from hbvs.core.camera_files import load_camera
 from hbvs.core.errors import InputError, SourceEnded
+from hbvs.core.lifetime import Closing
 from hbvs.robot.ros2_convert import camera_from_info, compressed_to_array, image_to_array
 from hbvs.robot.ros2_topics import info_beside
 from hbvs.sources import bag_msgs as msgs
@@ -50,7 +51,7 @@ def _listed(topics: list[str]) -> str:
     return ", ".join(topics[:LISTED]) + more
 
 
-class BagSource:
+class BagSource(Closing):
     """The frames of one image topic of a ROS 2 bag (a :class:`~hbvs.sources.camera.Source`).
 
     Everything that can be checked without reading frames is checked on opening: the bag opens,

@@ -26,6 +26,7 @@ import numpy as np
 from hbvs.core.camera import Camera
 from hbvs.core.camera_files import load_camera
 from hbvs.core.errors import HbvsWarning, InputError
+from hbvs.core.lifetime import Closing
 from hbvs.robot.ros2 import _qos, _rclpy, publishers_all_reliable
 from hbvs.robot.ros2_convert import (
     camera_from_info,
@@ -106,7 +107,7 @@ def choose_calibration(
     return info
 
 
-class Ros2ImageSource:
+class Ros2ImageSource(Closing):
     """Images from a ``sensor_msgs/Image`` or ``CompressedImage`` topic, and its camera_info.
 
     A topic ending in ``/compressed`` is read as ``CompressedImage`` (JPEG, PNG), any other as

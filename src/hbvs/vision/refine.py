@@ -14,12 +14,17 @@ target pixels: when the current view is zoomed in, a margin counted in current p
 the zoom in the target, windows straddle the black border and their tracks are pulled towards it.
 When the current image sees less than half of the target, the corners are chosen afresh inside
 the part it sees, as densely as the whole target's corners are spread over the whole image.
+
+The tracking front end (:mod:`hbvs.vision.tracking`) registers its frames to the target with
+these same passes (:func:`refine_passes`); on a camera at rest it asks for them without the guard
+(``guard=False``), since there the input homography is the last frame's estimate, not one of
+this frame to protect.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -77,6 +82,9 @@ class Refinement:
     residual_before_px, residual_after_px : float
         Robust residual (:func:`truncated_rms`) of the held-out tracks under the input and the
         refined homography, target pixels (``nan`` where not computed).
+    target_points, current_points : numpy.ndarray
+        The pass's tracks, N x 2 pixels: target corners, and where they were found in the
+        current image (empty when nothing was tracked).
     """
 
     H: np.ndarray
@@ -86,6 +94,8 @@ class Refinement:
     held_out: int = 0
     residual_before_px: float = math.nan
     residual_after_px: float = math.nan
+    target_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), compare=False)
+    current_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), compare=False)
 
 
 class TargetCorners:
@@ -213,8 +223,25 @@ def truncated_rms(R: np.ndarray, src: np.ndarray, dst: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.minimum(d, RESIDUAL_THRESHOLD_PX) ** 2)))
 
 
+def _fit_residual(src: np.ndarray, dst: np.ndarray, min_inliers: int) -> np.ndarray | str:
+    """The residual homography of the tracks (MAGSAC++, then our DLT on its inliers), or why not.
+
+    The residual motion is small (a pixel or two): no backward check is needed, the robust fit
+    rejects the few bad tracks.
+    """
+    _, mask = cv2.findHomography(src, dst, cv2.USAC_MAGSAC, RESIDUAL_THRESHOLD_PX)
+    if mask is None or mask.sum() < min_inliers:
+        return "too few tracks agree on a residual homography"
+    keep = mask.ravel().astype(bool)
+    try:
+        R = fit_homography_dlt(src[keep], dst[keep])
+    except EstimationError as exc:
+        return str(exc)
+    return R / R[2, 2]
+
+
 def judge_tracks(
-    src: np.ndarray, dst: np.ndarray, min_inliers: int
+    src: np.ndarray, dst: np.ndarray, min_inliers: int, *, guard: bool = True
 ) -> tuple[np.ndarray | None, Refinement]:
     """Fit the residual homography to most tracks and judge it on the rest.
 
@@ -228,6 +255,9 @@ def judge_tracks(
         Tracked points in the target and in the rectified image, N x 2 pixels.
     min_inliers : int
         Fewest inliers ``R`` needs.
+    guard : bool
+        ``False``: no track is held out and ``R``, fitted to all of them, is kept whenever it
+        can be fitted.
 
     Returns
     -------
@@ -237,23 +267,20 @@ def judge_tracks(
         The decision and its numbers (its ``H`` is ``R``, or the identity).
     """
     n = len(src)
+    eye = np.eye(3)
+    if not guard:
+        R = _fit_residual(src, dst, min_inliers) if n >= min_inliers else f"too few tracks: {n}"
+        if isinstance(R, str):
+            return None, Refinement(eye, False, R, n)
+        return R, Refinement(R, True, "", n)
     held = np.arange(n) % HOLD_OUT_EVERY == HOLD_OUT_EVERY - 1
     k = int(held.sum())
     fit_src, fit_dst = src[~held], dst[~held]
-    eye = np.eye(3)
     if k < MIN_HELD_OUT or len(fit_src) < min_inliers:
         return None, Refinement(eye, False, f"too few tracks: {n}", n, k)
-    # the residual motion is small (a pixel or two): no backward check is needed, the robust
-    # fit rejects the few bad tracks
-    _, mask = cv2.findHomography(fit_src, fit_dst, cv2.USAC_MAGSAC, RESIDUAL_THRESHOLD_PX)
-    if mask is None or mask.sum() < min_inliers:
-        return None, Refinement(eye, False, "too few tracks agree on a residual homography", n, k)
-    keep = mask.ravel().astype(bool)
-    try:
-        R = fit_homography_dlt(fit_src[keep], fit_dst[keep])
-    except EstimationError as exc:
-        return None, Refinement(eye, False, str(exc), n, k)
-    R = R / R[2, 2]
+    R = _fit_residual(fit_src, fit_dst, min_inliers)
+    if isinstance(R, str):
+        return None, Refinement(eye, False, R, n, k)
     before = truncated_rms(eye, src[held], dst[held])
     after = truncated_rms(R, src[held], dst[held])
     if not after < before:
@@ -261,19 +288,19 @@ def judge_tracks(
         return None, Refinement(eye, False, why, n, k, before, after)
     # accepted on the held-out tracks: the homography to use is fitted to all of them (the
     # held-out quarter too), which judged it but need not be left out of it
-    _, mask_all = cv2.findHomography(src, dst, cv2.USAC_MAGSAC, RESIDUAL_THRESHOLD_PX)
-    if mask_all is not None and mask_all.sum() >= min_inliers:
-        everyone = mask_all.ravel().astype(bool)
-        try:
-            full = fit_homography_dlt(src[everyone], dst[everyone])
-            R = full / full[2, 2]
-        except EstimationError:
-            pass
+    full = _fit_residual(src, dst, min_inliers)
+    if not isinstance(full, str):
+        R = full
     return R, Refinement(R, True, "", n, k, before, after)
 
 
 def refine_homography(
-    corners: TargetCorners, current: np.ndarray, H: np.ndarray, min_inliers: int
+    corners: TargetCorners,
+    current: np.ndarray,
+    H: np.ndarray,
+    min_inliers: int,
+    *,
+    guard: bool = True,
 ) -> Refinement:
     """One guarded rectify-and-track pass (see the module's description).
 
@@ -287,20 +314,23 @@ def refine_homography(
         ``H_cur_from_target`` to refine (pixels).
     min_inliers : int
         Fewest inlier tracks the residual homography needs.
+    guard : bool
+        Judge the refinement on held-out tracks (see :func:`judge_tracks`).
 
     Returns
     -------
     Refinement
-        The homography to use (``H`` itself unless the held-out tracks favour the refined one)
-        and the evidence.
+        The homography to use (``H`` itself unless the held-out tracks favour the refined one,
+        or it is degenerate) and the evidence, the tracks included.
     """
     h, w = current.shape[:2]
     pts = corners.select(H, (w, h))
-    if len(pts) < min_inliers + MIN_HELD_OUT:
+    if len(pts) < min_inliers + (MIN_HELD_OUT if guard else 0):
         return Refinement(H, False, f"too few corners in view: {len(pts)}")
     warped = cv2.warpPerspective(current, np.linalg.inv(H), (w, h), flags=cv2.INTER_LINEAR)
     src, dst = track(corners.grey, warped, pts)
-    R, verdict = judge_tracks(src, dst, min_inliers)
+    R, verdict = judge_tracks(src, dst, min_inliers, guard=guard)
+    verdict = replace(verdict, target_points=src, current_points=transfer_points(H, dst))
     if R is None:
         return replace(verdict, H=H)
     refined = H @ R
@@ -308,6 +338,27 @@ def refine_homography(
     if reason := degeneracy(refined, src, (w, h)):
         return replace(verdict, H=H, accepted=False, reason=reason)
     return replace(verdict, H=refined)
+
+
+def refine_passes(
+    corners: TargetCorners,
+    current: np.ndarray,
+    H: np.ndarray,
+    min_inliers: int,
+    passes: int,
+    *,
+    guard: bool = True,
+) -> tuple[Refinement, ...]:
+    """Up to ``passes`` passes of :func:`refine_homography`, each from the last one's result.
+
+    A further pass runs only while the last one was still converging (:func:`converging`); the
+    last pass's ``H`` is the homography to use.
+    """
+    done: list[Refinement] = []
+    while len(done) < passes and (not done or converging(done[-1])):
+        done.append(refine_homography(corners, current, H, min_inliers, guard=guard))
+        H = done[-1].H
+    return tuple(done)
 
 
 def converging(last: Refinement) -> bool:

@@ -9,16 +9,25 @@ positions, so it always maps the target to the current image: nothing is multipl
 way. Tracks the fit does not explain (farther than ``max_residual_px``) are dropped; a
 forward-backward check can be asked for too (``backward_check``).
 
-The tracked homography is checked and refined against the target itself (the rectify-and-track
-pass of :meth:`~hbvs.vision.estimator.Estimator.refine`), and the points placed afresh through
-the result, whenever it is in doubt: every ``reanchor_every`` frames (drift), when too few
-points survive (the view moved on), when too few tracks agree or they agree badly (the motion
-outran the tracker), and while the camera is at rest. At rest, frame-to-frame tracks would
-repeat the last frame's estimate, error and all, where a robot that stands still to average
-its estimates needs independent ones: there the frame is registered to the target directly,
-without tracking. Full matching (a new anchor) happens only when that check fails: the target's
-own corners do not agree with the homography. A failed anchor gives an invalid measurement and
-forgets the tracks, so a homography is never carried over frames that did not show the target.
+The tracked homography is checked and refined against the target itself, and the points placed
+afresh through the result, whenever it is in doubt: every ``reanchor_every`` frames (drift),
+when too few points survive (the view moved on), when too few tracks agree or they agree badly
+(the motion outran the tracker), and while the camera is at rest. The check is the full front
+end's own refinement (:func:`hbvs.vision.refine.refine_passes`, as many passes as
+``refine_passes`` asks, at least one): the frame warped onto the target, the target's corners
+whose window the frame shows (judged in target pixels) tracked into it with the same
+Lucas-Kanade settings, a residual homography kept only when the held-out tracks favour it and
+it is not degenerate. The homography passes the check when the last pass's tracks agree with
+the result as a tracked fit must (``min_inlier_ratio`` within the homography's
+``threshold_px``, ``max_rms_px``).
+
+At rest, frame-to-frame tracks would repeat the last frame's estimate, error and all, where a
+robot that stands still to average its estimates needs independent ones: there the frame is
+registered to the target directly, without tracking, in one pass without the held-out guard,
+whose refusal would hand on the last frame's estimate (the only other candidate) unchanged. Full
+matching (a new anchor) happens only when the check fails: the target's own corners do not
+agree with the homography. A failed anchor gives an invalid measurement and forgets the tracks,
+so a homography is never carried over frames that did not show the target.
 """
 
 from __future__ import annotations
@@ -38,7 +47,10 @@ from hbvs.vision.estimator import Estimate, Estimator
 from hbvs.vision.features import Matches
 from hbvs.vision.homography import HomographyFit, fit_homography_robust, transfer_errors
 from hbvs.vision.params import EstimatorParams, TrackingParams
+from hbvs.vision.refine import TargetCorners, refine_passes
 
+#: Lucas-Kanade stopping rule of the frame-to-frame tracks (the registration to the target uses
+#: :func:`hbvs.vision.refine.track`'s).
 _LK = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03)
 #: Below this frame-to-frame motion (mean corner displacement, pixels) the camera is at rest.
 REST_PX = 0.25
@@ -98,7 +110,9 @@ class TrackingEstimator:
         self.tracking = tracking or params.tracking
         self.target_image = target_image
         self._corners = camera.corners()
-        self._target_grey = to_grey(self.full.undistort_image(target_image))
+        self._target = TargetCorners(
+            to_grey(self.full.undistort_image(target_image)), self.full.target_mask
+        )
         self._prev: np.ndarray | None = None  # the previous image, grey; None: lost
         self._target_pts = np.zeros((0, 2))  # N x 2, target image
         self._current_pts = np.zeros((0, 2))  # N x 2, previous image
@@ -132,7 +146,7 @@ class TrackingEstimator:
 
     def _place(self, H: np.ndarray, grey: np.ndarray) -> None:
         """Put the target's corners into the current image through ``H``."""
-        pts = self.full.track_points()
+        pts = self._target.points
         seen = transfer_points(H, pts)
         ok = self.camera.contains(seen, self.tracking.window_px)
         self._target_pts, self._current_pts = pts[ok], seen[ok]
@@ -167,37 +181,33 @@ class TrackingEstimator:
             keep &= np.linalg.norm((pb - p0).reshape(-1, 2), axis=1) < tp.fb_max_px
         return self._target_pts[keep], p1.reshape(-1, 2)[keep].astype(float)
 
-    def _register(self, grey: np.ndarray, H: np.ndarray) -> tuple[HomographyFit, Matches] | None:
+    def _register(
+        self, grey: np.ndarray, H: np.ndarray, *, guard: bool = True
+    ) -> tuple[HomographyFit, Matches] | None:
         """The frame registered to the target from ``H``, or ``None`` when the two disagree.
 
-        The frame is warped onto the target through ``H``; the target's corners whose
-        Lucas-Kanade window the frame shows are tracked into it from the target itself (no
-        drift, and an estimate independent of the last frame's), and a residual homography
-        ``R`` is fitted to those tracks as the tracks are: ``H R`` is the result. The fit
-        returned is of ``H R``; the matches pair the target's corners with where they were
-        found in the frame.
+        The refinement of the full front end from ``H`` (:func:`~hbvs.vision.refine.refine_passes`,
+        ``guard`` as there); ``None`` when its last pass's tracks do not agree with the result as
+        a tracked fit must. The fit returned is of the result, its inliers those tracks within
+        the homography's ``threshold_px`` of it (errors in the frame, as for a tracked fit); the
+        matches pair the target's corners with where they were found in the frame.
         """
         self.checks += 1
-        tp = self.tracking
-        pts = self.full.track_points()
-        ok = self.camera.contains(transfer_points(H, pts), tp.window_px)
-        if ok.sum() < self.params.homography.min_inliers:
+        hp, tp = self.params.homography, self.tracking
+        passes = max(1, self.params.refine_passes)
+        last = refine_passes(self._target, grey, H, hp.min_inliers, passes, guard=guard)[-1]
+        src, found = last.target_points, last.current_points
+        if len(src) < hp.min_inliers:
             return None
-        p0 = pts[ok].astype(np.float32).reshape(-1, 1, 2)
-        warped = cv2.warpPerspective(grey, np.linalg.inv(H), self.size, flags=cv2.INTER_LINEAR)
-        lk = {"winSize": (tp.window_px, tp.window_px), "maxLevel": tp.levels, "criteria": _LK}
-        p1, st, _ = cv2.calcOpticalFlowPyrLK(self._target_grey, warped, p0, None, **lk)
-        keep = st.ravel() == 1
-        src, dst = pts[ok][keep], p1.reshape(-1, 2)[keep].astype(float)
-        try:
-            res = fit_homography_robust(src, dst, self.params.homography, self.size)
-        except EstimationError:
+        err = transfer_errors(last.H, src, found)
+        inliers = err < hp.threshold_px
+        rms = float(np.sqrt(np.mean(err[inliers] ** 2))) if inliers.any() else math.inf
+        fit = HomographyFit(last.H, inliers, len(src), rms)
+        if fit.n_inliers < hp.min_inliers or fit.inlier_ratio < tp.min_inlier_ratio:
             return None
-        if res.inlier_ratio < tp.min_inlier_ratio or res.rms_px > tp.max_rms_px:
+        if fit.rms_px > tp.max_rms_px:
             return None
-        R = H @ res.H
-        fit = HomographyFit(R / R[2, 2], res.inliers, res.matches, res.rms_px)
-        return fit, Matches(src, transfer_points(H, dst), np.zeros(len(src)))
+        return fit, Matches(src, found, np.zeros(len(src)))
 
     def _doubtful(self, fit: HomographyFit, tracked: int) -> bool:
         """Whether a tracked homography is to be checked against the target."""
@@ -217,7 +227,7 @@ class TrackingEstimator:
             return self._anchor(image, grey, t)
         t0 = time.perf_counter()
         if self._resting:  # no tracking: the frame is registered to the target directly
-            registered = self._register(grey, self._H)
+            registered = self._register(grey, self._H, guard=False)
             if registered is not None:
                 return self._registered(
                     t, image, grey, *registered, {"fit": time.perf_counter() - t0}
