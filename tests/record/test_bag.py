@@ -185,7 +185,6 @@ def test_bag_outputs_are_checked_before_any_work(tmp_path):
         tmp_path / "file": "not a folder",
         tmp_path / "b.mcap": "a ROS 2 bag is a folder",
         tmp_path / "nowhere" / "deeper" / "bag": None,  # folders above are created
-        tmp_path / "out": "another output",
         tmp_path / "frames" / "bag": "inside the folder",
     }
     for path, problem in cases.items():
@@ -193,7 +192,7 @@ def test_bag_outputs_are_checked_before_any_work(tmp_path):
             assert check_bag_output(path) == path
             continue
         with pytest.raises(ConfigError, match=problem):
-            check_bag_output(path, folders=[tmp_path / "frames"], others=[tmp_path / "out"])
+            check_bag_output(path, folders=[tmp_path / "frames"])
     assert check_bag_output(tmp_path / "empty") == tmp_path / "empty"
     writer = BagWriter(tmp_path / "empty")  # an empty folder is written into
     writer.start(RunInfo(resolve_config(), CAMERA, None, simulated=True))

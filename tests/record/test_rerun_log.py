@@ -358,9 +358,6 @@ def test_the_output_is_checked_before_any_work(tmp_path):
         check_rerun_output(target, overwrite=True, inputs=[target])
     with pytest.raises(ConfigError, match=r"\.mp4 is not supported; use \.rrd"):
         check_rerun_output(tmp_path / "run.mp4")
-    bag = tmp_path / "bag"
-    with pytest.raises(ConfigError, match="inside the --bag output"):
-        check_rerun_output(bag / "run.rrd", others={"--bag": bag}, created=[bag])
     with pytest.raises(ConfigError, match="does not exist"):
         check_rerun_output(tmp_path / "nowhere" / "run.rrd")
     out = tmp_path / "out"

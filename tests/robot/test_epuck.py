@@ -61,9 +61,11 @@ def test_command_bytes_are_the_negated_letters():
 def test_known_v_w_give_exactly_the_expected_commands(sim, protocol):
     robot = DiffDrive()
     drive = EpuckDrive(EpuckLink(sim.port, protocol), robot)
-    drive.apply(0.05, 0.5, 0.1)
+    carried = drive.apply(0.05, 0.5, 0.1)
     left, right = (round(s) for s in robot.to_steps(0.05, 0.5))
     assert (left, right) == (285, 491)
+    assert carried == pytest.approx(robot.from_steps(285, 491))  # whole steps, as sent
+    assert carried != (0.05, 0.5)
     expected = (
         f"D,{left},{right}\r".encode() if protocol == "ascii" else encode_speed_binary(left, right)
     )

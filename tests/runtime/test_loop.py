@@ -21,6 +21,7 @@ class FakeDrive:
 
     def apply(self, v, w, dt):
         self.applied.append((v, w, dt))
+        return v, w
 
     def stop(self):
         self.stops += 1
@@ -205,9 +206,10 @@ def test_an_interrupt_mid_step_counts_the_step_it_logged(tmp_path):
 
     class InterruptedDrive(FakeDrive):
         def apply(self, v, w, dt):
-            super().apply(v, w, dt)
+            done = super().apply(v, w, dt)
             if len(self.applied) == 3:
                 raise KeyboardInterrupt
+            return done
 
     log = RunLog(tmp_path / "log.csv")
     drive = InterruptedDrive()
@@ -234,3 +236,21 @@ def test_a_real_time_loop_on_a_manual_clock_keeps_its_slots_without_sleeping():
     assert sensor.times == pytest.approx([0.5 * k for k in range(41)])
     assert drive.applied == [(0.1, 0.2, 0.5)] * 41 and drive.stops >= 1
     assert res.watchdog_stops == 0
+
+
+def test_the_log_holds_what_the_drive_carried_out_beside_what_was_sent(tmp_path):
+    """The step's applied command is the drive's own report (here halved, as a robot that
+    rounds or clamps would), not the loop's guess; a run ends with the wheels at zero."""
+
+    class HalvingDrive(FakeDrive):
+        def apply(self, v, w, dt):
+            super().apply(v, w, dt)
+            return v / 2, w / 2
+
+    log = RunLog(tmp_path / "log.csv", ("n",))
+    timing = LoopTiming(0.1, 1, 60, 1)  # one sample of delay: the first step sends nothing yet
+    run_loop(ScriptedSensor(), ConstantController(finish_at=4), HalvingDrive(), timing, [log])
+    rows = read_log(tmp_path / "log.csv")
+    assert [float(v) for v in rows["v_cmd"]] == [0.1, 0.1, 0.1, 0.0]
+    assert [float(v) for v in rows["v"]] == [0.0, 0.05, 0.05, 0.0]
+    assert [float(w) for w in rows["w"]] == [0.0, 0.1, 0.1, 0.0]

@@ -28,17 +28,18 @@ def test_continuous_wheels_move_exactly_as_commanded():
 def test_stepper_wheels_round_the_rate_and_move_whole_steps():
     world, drive = _drive(True)
     step = DiffDrive().metres_per_step
-    # 0.3 steps/s rounds to 0: nothing moves, however long
+    # 0.3 steps/s rounds to 0: nothing moves, however long, and the drive says so
     for _ in range(50):
-        drive.apply(0.3 * step, 0.0, 0.1)
+        assert drive.apply(0.3 * step, 0.0, 0.1) == (0.0, 0.0)
     assert world.pose.z == -0.3
     # 1 step/s for 0.1 s periods: one whole step every tenth period
-    z = []
+    z, reported = [], []
     for _ in range(30):
-        drive.apply(1.0 * step, 0.0, 0.1)
+        reported.append(drive.apply(1.0 * step, 0.0, 0.1))
         z.append(world.pose.z)
     moved = [round((b - a) / step) for a, b in zip([-0.3, *z[:-1]], z, strict=True)]
     assert moved.count(1) == 3 and set(moved) == {0, 1}
+    assert [v * 0.1 / step for v, _ in reported] == pytest.approx(moved)  # what it moved
     assert world.pose.z == pytest.approx(-0.3 + 3 * step)
 
 

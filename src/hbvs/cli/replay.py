@@ -98,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
     from hbvs.core.errors import InputError
     from hbvs.core.imageio import read_image
     from hbvs.record.driver import run_session
-    from hbvs.record.rerun_log import check_rerun_output
+    from hbvs.record.plan import OutputPlan
     from hbvs.record.runfolder import claim_run_dir
     from hbvs.robot.dryrun import DryRunDrive
     from hbvs.runtime.sensor import CameraSensor
@@ -107,9 +107,8 @@ def run(args: argparse.Namespace) -> int:
     config = run_config(args)
     source, camera, where = _open_source(args, config)
     try:
-        if args.rerun is not None:
-            check_rerun_output(args.rerun, overwrite=args.overwrite, **where, created=[args.out])
-        with claim_run_dir(args.out, "replay", args.overwrite, **where) as run_dir:
+        plan = OutputPlan.of(args, **where).check()
+        with claim_run_dir(plan.out, "replay", plan.overwrite, **plan.reads) as run_dir:
             out = run_dir.path
             estimator = make_estimator(read_image(args.target), camera, config.vision)
             sensor = CameraSensor(source, estimator)

@@ -11,10 +11,11 @@ import argparse
 import json
 import sys
 from contextlib import ExitStack
+from pathlib import Path
 from typing import Any
 
 from hbvs.cli.args import path_arg, run_options
-from hbvs.cli.common import exit_status, recorders, run_outputs
+from hbvs.cli.common import exit_status, recorders
 from hbvs.cli.configs import run_config
 from hbvs.cli.robot_args import robot_model, robot_options, ros2_camera_options, ros2_options
 
@@ -43,15 +44,29 @@ def add_parser(sub: Any) -> None:
     rn.set_defaults(func=run)
 
 
+def camera_reads(args: argparse.Namespace) -> tuple[list[Any], list[Path]]:
+    """What ``run`` reads, no output may touch: the target, calibration and configuration
+    files, and the camera when it is a video file (a file) or a frame folder (a folder).
+    """
+    spec = str(args.camera or "")
+    camera = Path(spec) if spec.strip() and "\0" not in spec else None
+    inputs: list[Any] = [args.target, args.calibration, args.config]
+    folders: list[Path] = []
+    if camera is not None and camera.is_dir():
+        folders.append(camera)
+    elif camera is not None and camera.is_file():
+        inputs.append(camera)
+    return inputs, folders
+
+
 def run(args: argparse.Namespace) -> int:
     """``hbvs run``: home a real robot."""
     from hbvs.control.factory import make_controller
     from hbvs.core.imageio import read_image
-    from hbvs.record.bag import check_bag_output
     from hbvs.record.console import StatusLine
     from hbvs.record.driver import run_session
     from hbvs.record.frames import FrameRecorder
-    from hbvs.record.rerun_log import check_rerun_output
+    from hbvs.record.plan import OutputPlan
     from hbvs.record.runfolder import claim_run_dir
     from hbvs.robot.factory import open_robot
     from hbvs.robot.ros2_topics import is_ros2_spec
@@ -62,14 +77,7 @@ def run(args: argparse.Namespace) -> int:
     from hbvs.vision.tracking import make_estimator
 
     config = run_config(args)
-    outputs = run_outputs(args)  # --out and --record, checked before any work
-    if args.bag is not None:
-        check_bag_output(args.bag, **outputs, others=[args.out, args.record])
-    if args.rerun is not None:
-        others = {"--record": args.record, "--bag": args.bag}
-        check_rerun_output(
-            args.rerun, overwrite=args.overwrite, **outputs, created=[args.out], others=others
-        )
+    plan = OutputPlan.of(args, *camera_reads(args)).check()  # before any work
     ros2 = ros2_options(args)
     ros2_source = None
     if is_ros2_spec(args.camera):  # one subscription: camera_info now, the frames in the run
@@ -82,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
         target = read_image(args.target)
         estimator = make_estimator(target, camera, config.vision)  # checks the target first
         robot = robot_model(args)
-        run_dir = stack.enter_context(claim_run_dir(args.out, "run", args.overwrite, **outputs))
+        run_dir = stack.enter_context(claim_run_dir(plan.out, "run", plan.overwrite, **plan.reads))
         drive, link = open_robot(ros2.robot_spec(args.robot), args.protocol, args.baud, robot)
         if link is not None:
             stack.callback(link.close)

@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from hbvs.cli.args import (
     OVERWRITE_HELP,
@@ -19,6 +19,9 @@ from hbvs.cli.args import (
 from hbvs.cli.common import EXIT_NOT_REACHED, recorders
 from hbvs.config.model import SimConfig
 from hbvs.config.sections import CameraConfig, LoopConfig, NoiseConfig, SceneConfig
+
+if TYPE_CHECKING:
+    from hbvs.record.plan import OutputPlan
 from hbvs.control.factory import ControllerConfig
 from hbvs.control.seed import SeedParams
 
@@ -221,47 +224,19 @@ def print_summary(s: dict[str, Any], out: Path) -> None:
     print(f"run folder: {out}")
 
 
-def check_outputs(args: argparse.Namespace, config: SimConfig) -> list[Any]:
-    """Check ``--video`` and ``--record`` before any work; returns the inputs no output may
-    touch: ``--config`` and the scene's texture and target image files.
+def output_plan(args: argparse.Namespace, config: SimConfig) -> OutputPlan:
+    """The run's outputs, checked before any work, beside what no output may touch:
+    ``--config`` and the scene's texture and target image files.
     """
-    import importlib.util
-
     from hbvs.core.errors import ConfigError
-    from hbvs.record.outputs import VIDEO_OUT_SUFFIXES, output_file, output_folder
+    from hbvs.record.plan import OutputPlan
 
+    if args.record is not None and config.fidelity != "image":
+        raise ConfigError("--record saves camera frames: it needs --fidelity image")
     inputs = [args.config, config.scene.target_image]
     if config.scene.texture != "newspaper":
         inputs.append(config.scene.texture)
-    if args.video is not None:
-        created = [args.out] if args.out is not None else []
-        output_file(
-            args.video,
-            "--video",
-            VIDEO_OUT_SUFFIXES,
-            inputs=inputs,
-            created=created,
-            overwrite=args.overwrite,
-        )
-        if importlib.util.find_spec("imageio_ffmpeg") is None:
-            raise ConfigError("--video needs imageio-ffmpeg: pip install 'hbvs[video]'")
-    if args.record is not None:
-        if config.fidelity != "image":
-            raise ConfigError("--record saves camera frames: it needs --fidelity image")
-        output_folder(args.record, "--record", inputs=inputs)
-    if args.bag is not None:
-        from hbvs.record.bag import check_bag_output
-
-        check_bag_output(args.bag, inputs=inputs, others=[args.out, args.record])
-    if args.rerun is not None:
-        from hbvs.record.rerun_log import check_rerun_output
-
-        others = {"--record": args.record, "--bag": args.bag}
-        created = [args.out]
-        check_rerun_output(
-            args.rerun, overwrite=args.overwrite, inputs=inputs, created=created, others=others
-        )
-    return inputs
+    return OutputPlan.of(args, inputs).check()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -271,9 +246,9 @@ def run(args: argparse.Namespace) -> int:
     from hbvs.sim.run import simulate
 
     config = resolve_config(args.config, overrides(args))
-    inputs = check_outputs(args, config)
+    plan = output_plan(args, config)
     show = args.progress or (sys.stderr.isatty() and not args.json)
-    with claim_run_dir(args.out, "simulate", args.overwrite, inputs=inputs) as run_dir:
+    with claim_run_dir(plan.out, "simulate", plan.overwrite, **plan.reads) as run_dir:
         out = run_dir.path
         summary = simulate(
             config,

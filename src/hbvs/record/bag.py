@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import os
 import time
 from collections.abc import Iterable
 from pathlib import Path
@@ -60,10 +59,10 @@ def check_bag_output(
     *,
     inputs: Iterable[Path | str | None] = (),
     folders: Iterable[Path | str | None] = (),
-    others: Iterable[Path | str | None] = (),
 ) -> Path:
     """Check ``--bag`` before any work: rosbags is installed, and the path is a new (or empty)
-    folder that is no input, no other output, and not named like a storage file.
+    folder that is no input and not named like a storage file (collisions with the command's
+    other outputs are :class:`~hbvs.record.plan.OutputPlan`'s to check).
 
     ``--overwrite`` does not apply to bags: an existing bag is never replaced (remove it first).
 
@@ -79,10 +78,6 @@ def check_bag_output(
             f"--bag {bag}: a ROS 2 bag is a folder (it will hold metadata.yaml and "
             f"{bag.stem}.mcap): give the folder's name, e.g. {bag.with_suffix('')}"
         )
-    mine = Path(os.path.abspath(bag)).resolve()
-    for other in others:
-        if other is not None and Path(os.path.abspath(other)).resolve() == mine:
-            raise ConfigError(f"--bag {bag} is also another output of this command: choose another")
     return bag
 
 

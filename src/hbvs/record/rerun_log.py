@@ -45,7 +45,7 @@ from __future__ import annotations
 import importlib.metadata
 import os
 import uuid
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable
 from datetime import timedelta
 from pathlib import Path
 from typing import Any
@@ -131,43 +131,30 @@ def check_rerun_output(
     inputs: Iterable[Path | str | None] = (),
     folders: Iterable[Path | str | None] = (),
     created: Iterable[Path | str | None] = (),
-    others: Mapping[str, Path | str | None] | None = None,
 ) -> Path:
     """Check ``--rerun FILE.rrd`` before any work; returns the path.
 
     An existing file is replaced only with ``overwrite`` (a recording is not lost by accident);
     the other checks are :func:`~hbvs.record.outputs.output_file`'s, with ``created`` the
-    folders the command makes (its run folder). ``others`` are the command's other outputs by
-    option (``{"--bag": folder}``): the file may not be one of them nor lie inside one.
+    folders the command makes (its run folder). Collisions with the command's other outputs
+    are :class:`~hbvs.record.plan.OutputPlan`'s to check.
 
     Raises
     ------
     ConfigError
-        No suitable rerun-sdk (:func:`require_rerun`), a bad path, an input, another output,
-        or an existing file without ``overwrite``.
+        No suitable rerun-sdk (:func:`require_rerun`), a bad path, an input, or an existing
+        file without ``overwrite``.
     """
     require_rerun()
-    created = [c for c in created if c is not None]
-    out = output_file(
+    return output_file(
         path,
         "--rerun",
         RRD_SUFFIXES,
         inputs=inputs,
         folders=folders,
-        created=created,
+        created=[c for c in created if c is not None],
         overwrite=overwrite,
     )
-    mine = Path(os.path.abspath(out)).resolve()
-    for option, other in (others or {}).items():
-        if other is None:
-            continue
-        theirs = Path(os.path.abspath(other)).resolve()
-        if mine == theirs or theirs in mine.parents:
-            raise ConfigError(
-                f"--rerun {out} would be inside the {option} output {other}: choose a path "
-                "outside it"
-            )
-    return out
 
 
 def blueprint(rrb: Any) -> Any:

@@ -28,8 +28,8 @@ class DryRunDrive(Stopping):
         """The command the wheels could carry out."""
         return self.robot.limit(v, w)
 
-    def apply(self, v: float, w: float, dt: float) -> None:
-        """Record a command."""
+    def apply(self, v: float, w: float, dt: float) -> tuple[float, float]:
+        """Record a command; returns it (nothing moves, nothing rounds it)."""
         self.commands.append((v, w))
         if self.echo:
             left, right = self.robot.to_steps(v, w)
@@ -37,6 +37,7 @@ class DryRunDrive(Stopping):
                 f"dry-run: v {v:+.4f} m/s, w {w:+.4f} rad/s -> "
                 f"wheels {left:+.0f}, {right:+.0f} steps/s"
             )
+        return v, w
 
     def stop(self) -> None:
         """Record a stop."""

@@ -341,9 +341,12 @@ class EpuckDrive(Stopping):
         """The command the wheels can carry out (curvature kept)."""
         return self.robot.limit(v, w)
 
-    def apply(self, v: float, w: float, dt: float) -> None:
-        """Send the wheel speeds for ``(v, w)``; the robot keeps them until the next command."""
+    def apply(self, v: float, w: float, dt: float) -> tuple[float, float]:
+        """Send the wheel speeds for ``(v, w)``; the robot keeps them until the next command.
+        Returns the body velocity of the whole steps per second sent, m/s and rad/s.
+        """
         self.sent = self.link.set_speed(*self.robot.to_steps(v, w))
+        return self.robot.from_steps(*self.sent)
 
     def stop(self) -> bool:
         """Stop the motors; whether the robot confirmed it (see :meth:`EpuckLink.stop`)."""

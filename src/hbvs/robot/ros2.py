@@ -145,13 +145,16 @@ class Ros2Drive(Stopping):
         twist.angular.z = float(w)
         return msg
 
-    def apply(self, v: float, w: float, dt: float) -> None:
-        """Publish one command (``dt`` is the loop's; the robot holds it until the next)."""
+    def apply(self, v: float, w: float, dt: float) -> tuple[float, float]:
+        """Publish one command (``dt`` is the loop's; the robot holds it until the next);
+        returns the velocity published, m/s and rad/s.
+        """
         try:
             self.pub.publish(self._message(v, w))
         except Exception as exc:  # the context is gone, the middleware failed
             raise RobotError(f"cannot publish on {self.topic}: {exc}") from None
         self.published += 1
+        return float(v), float(w)
 
     def stop(self) -> None:
         """Publish a zero command and wait (briefly) until reliable subscribers have it.

@@ -41,8 +41,10 @@ class Drive(Protocol):
         """The command the robot can carry out."""
         ...
 
-    def apply(self, v: float, w: float, dt: float) -> None:
-        """Drive at ``(v, w)`` for the next ``dt`` seconds."""
+    def apply(self, v: float, w: float, dt: float) -> tuple[float, float]:
+        """Drive at ``(v, w)`` for the next ``dt`` seconds; returns the ``(v, w)`` the wheels
+        were actually set to (after the robot's own clamping and step resolution), m/s, rad/s.
+        """
         ...
 
     def stop(self) -> bool | None:
@@ -302,6 +304,24 @@ class _Loop:
     dog: Watchdog | None = None
 
 
+def _ending(
+    s: _State, t: float, timing: LoopTiming, m: Measurement, command: Command, problem: str | None
+) -> RunResult | None:
+    """The result that ends the run after this step's command, or ``None`` to drive on."""
+    if problem:
+        return RunResult(s.k + 1, t, StopReason.FAILED, problem, command)
+    if command.status.terminal:
+        return RunResult(s.k + 1, t, _REASONS[command.status], command.message, command)
+    # the loss timer runs while the controller holds for want of a measurement (a controller
+    # that searches keeps the run alive and ends it itself, with Status.LOST)
+    holding = not m.valid and command.status is Status.HOLD
+    s.lost_since = (t if s.lost_since is None else s.lost_since) if holding else None
+    if s.lost_since is not None and t - s.lost_since >= timing.lost_timeout_s:
+        message = f"no valid measurement for {t - s.lost_since:.3g} s: {m.reason}"
+        return RunResult(s.k + 1, t, StopReason.TARGET_LOST, message, command)
+    return None
+
+
 def _step(s: _State, run: _Loop) -> RunResult | None:
     """One step of the loop; the result that ends the run, or ``None`` to go on."""
     timing, drive = run.timing, run.drive
@@ -328,45 +348,38 @@ def _step(s: _State, run: _Loop) -> RunResult | None:
     t_done = time.perf_counter()
     commanded, problem = safe_command(command, drive.limit)
     s.pending.append(commanded)
-    applied = s.pending.popleft()
+    due = s.pending.popleft()
     if command.status is not Status.RUNNING or problem:
         s.pending = deque([(0.0, 0.0)] * timing.delay_samples)
-        applied = (0.0, 0.0)
-    if run.observers:
-        spent = {"sense": t_control - t_sense, "control": t_done - t_control}
-        step = Step(
-            s.k,
-            t,
-            m,
-            command,
-            commanded,
-            applied,
-            sight.image,
-            sight.estimate,
-            drive.truth(),
-            {**m.timings, **spent},
-        )
+        due = (0.0, 0.0)
+    truth = drive.truth()  # the pose of this step's image, before the wheels move on
+    end = _ending(s, t, timing, m, command, problem)
+    timings = {**m.timings, "sense": t_control - t_sense, "control": t_done - t_control}
+
+    def emit(applied: tuple[float, float]) -> None:
+        image, estimate = sight.image, sight.estimate
+        step = Step(s.k, t, m, command, commanded, applied, image, estimate, truth, timings)
         for observer in run.observers:
             observer.step(step)
-    if problem:
-        return RunResult(s.k + 1, t, StopReason.FAILED, problem, command)
-    if command.status.terminal:
-        return RunResult(s.k + 1, t, _REASONS[command.status], command.message, command)
-    # the loss timer runs while the controller holds for want of a measurement (a controller
-    # that searches keeps the run alive and ends it itself, with Status.LOST)
-    holding = not m.valid and command.status is Status.HOLD
-    s.lost_since = (t if s.lost_since is None else s.lost_since) if holding else None
-    if s.lost_since is not None and t - s.lost_since >= timing.lost_timeout_s:
-        message = f"no valid measurement for {t - s.lost_since:.3g} s: {m.reason}"
-        return RunResult(s.k + 1, t, StopReason.TARGET_LOST, message, command)
-    try:
-        drive.apply(*applied, dt)
-    except RobotError as exc:
-        return RunResult(s.k + 1, t, StopReason.ROBOT_LOST, str(exc), command)
+
+    if end is None:
+        try:
+            applied = drive.apply(*due, dt)
+        except RobotError as exc:  # what the wheels do now is unknown
+            applied = (math.nan, math.nan)
+            end = RunResult(s.k + 1, t, StopReason.ROBOT_LOST, str(exc), command)
+        except BaseException:  # a signal while sending: the step is logged, then it stops
+            emit((math.nan, math.nan))
+            raise
+    else:
+        applied = (0.0, 0.0)  # a run that ends here is stopped by the caller
+    emit(applied)
+    if end is not None:
+        return end
     s.k += 1
     if run.dog is not None:
         wait = max(0.0, run.t0 + s.k * dt - run.clock.now())
-        if applied == (0.0, 0.0):
+        if due == (0.0, 0.0):
             run.dog.disarm()  # standing still: nothing to watch
         else:
             run.dog.kick(grace_s=wait)

@@ -85,8 +85,10 @@ class Step:
         ``(v, w)`` sent toward the wheels this step: the command limited by the drive's wheel
         limits, zero unless running (the log's ``v_cmd``, ``w_cmd``), m/s and rad/s.
     applied : tuple of float
-        ``(v, w)`` the wheels carry out from this step on: ``sent`` of ``delay_samples`` steps
-        before (the log's ``v``, ``w``), m/s and rad/s.
+        ``(v, w)`` the wheels were set to from this step on, as the drive reports it
+        (:meth:`~hbvs.runtime.loop.Drive.apply`): ``sent`` of ``delay_samples`` steps before,
+        in the robot's whole steps per second and clamped by it; zero on the step that ends
+        the run, ``nan`` when the link failed (the log's ``v``, ``w``), m/s and rad/s.
     image : numpy.ndarray or None
         The camera image of the step, where there is one.
     estimate : Any

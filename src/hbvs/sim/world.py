@@ -151,8 +151,10 @@ class SimDrive(Stopping):
         """The command the wheels can carry out (curvature kept)."""
         return self.robot.limit(v, w)
 
-    def apply(self, v: float, w: float, dt: float) -> None:
-        """Drive at ``(v, w)`` for ``dt`` seconds (exact arc), after the step's world events."""
+    def apply(self, v: float, w: float, dt: float) -> tuple[float, float]:
+        """Drive at ``(v, w)`` for ``dt`` seconds (exact arc), after the step's world events;
+        returns the body velocity the wheels made (their whole steps, with ``whole_steps``).
+        """
         for event in self.events:
             self.world.pose = event(self.world.pose, self.steps * dt)
         self.steps += 1
@@ -161,6 +163,7 @@ class SimDrive(Stopping):
         self.world.pose = integrate_unicycle(self.world.pose, v, w, dt)
         self.world.t += dt
         self.stopped = v == 0.0 and w == 0.0
+        return v, w
 
     def _stepped(self, v: float, w: float, dt: float) -> tuple[float, float]:
         """The body velocity of the whole steps the wheels make in ``dt`` at ``(v, w)``."""
