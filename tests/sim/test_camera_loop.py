@@ -65,12 +65,17 @@ def test_points_mode_agrees_with_image_mode(image_run, tmp_path):
     s_pts = _run(tmp_path, fidelity="points")
     assert s_pts["reached_target"]
     a, b = _path(out_img), _path(tmp_path)
-    n = min(len(a), len(b))
+    # the approaches take the same time; the endgame then lasts as long as each fidelity's noise
+    # asks (more settles where an estimate is noisier): step by step only up to the first
+    # arrival, and then the arrival times and the places the paths pass through
+    arrive_a, arrive_b = _arrival(out_img), _arrival(tmp_path)
+    assert abs(arrive_a - arrive_b) < 2.0
+    n = int(np.searchsorted(a[:, 0], min(arrive_a, arrive_b)))
+    assert n > 50
     assert np.hypot(a[:n, 1] - b[:n, 1], a[:n, 2] - b[:n, 2]).max() < 0.015
     assert np.abs(a[:n, 3] - b[:n, 3]).max() < 5.0
-    # the approaches take the same time; the endgame then lasts as long as each fidelity's noise
-    # asks (more settles where an estimate is noisier), so only the arrival times are compared
-    assert abs(_arrival(tmp_path) - _arrival(out_img)) < 2.0
+    apart = np.linalg.norm(a[:, None, 1:3] - b[None, :, 1:3], axis=2)
+    assert max(apart.min(axis=0).max(), apart.min(axis=1).max()) < 0.005
 
 
 def _arrival(folder):
