@@ -123,8 +123,10 @@ def test_live_cameras_and_bags_share_the_choice_and_its_messages(tmp_path, monke
 def test_a_disagreement_is_one_warning_and_on_the_command_line_one_line(tmp_path, capsys):
     bag_path = image_bag(tmp_path / "bag", frames(2))
     other = save_camera(OTHER, tmp_path / "other.yaml")
-    with pytest.warns(HbvsWarning) as caught:
+    with pytest.warns(HbvsWarning) as recorded:
         bag_camera(other, BagSource(bag_path))
+    # only hbvs's own: a ResourceWarning of an earlier test's garbage may land in the block
+    caught = [w for w in recorded if issubclass(w.category, HbvsWarning)]
     assert len(caught) == 1
     cv2.imwrite(str(tmp_path / "target.png"), frames(1)[0])
     args = ["replay", str(bag_path), "--target", str(tmp_path / "target.png")]

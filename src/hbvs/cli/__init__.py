@@ -26,10 +26,12 @@ from hbvs.cli import (
     drive,
     estimate,
     plot,
+    repeat,
     replay,
     run,
     simulate,
     sweep,
+    teach,
 )
 from hbvs.cli.args import Parser, join_negative_values
 from hbvs.cli.common import EXIT_NOT_REACHED
@@ -48,6 +50,8 @@ COMMANDS = (
     capture_target,
     run,
     replay,
+    teach,
+    repeat,
     bench,
     config,
     plot,

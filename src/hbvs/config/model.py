@@ -12,6 +12,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, Field, ValidationError
 
+from hbvs.config.route import RouteConfig
 from hbvs.config.sections import (
     CameraConfig,
     FaultParams,
@@ -52,6 +53,7 @@ class SimConfig(Params):
     noise: NoiseConfig = NoiseConfig()
     controller: ControllerConfig = ControllerConfig()
     success: SuccessConfig = SuccessConfig()
+    route: RouteConfig = RouteConfig()
 
 
 def format_validation_error(exc: ValidationError) -> str:

@@ -44,9 +44,11 @@ RUN_FILES = (
     "epipoles.png",
     "path.png",
     "runs.csv",
+    "route.json",
+    "camera.yaml",
 )
-#: Patterns of further run files (a sweep's convergence maps).
-RUN_PATTERNS = ("map_*.png",)
+#: Patterns of further run files (a sweep's convergence maps, a route's key images).
+RUN_PATTERNS = ("map_*.png", "keys/key_*.png")
 
 
 def new_run_dir(command: str, root: Path = Path("runs")) -> Path:

@@ -1,0 +1,122 @@
+"""``hbvs teach``: record a route of key images (in simulation: one of the shipped shapes).
+
+Exit status: 0 the route was taught and written, 3 the drive ended before the route's end (its
+keys so far are written), 1 a bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from hbvs.cli.args import OVERWRITE_HELP, default, model_number, path_arg
+from hbvs.cli.common import EXIT_NOT_REACHED
+from hbvs.config.model import SimConfig
+from hbvs.config.route import RouteConfig
+from hbvs.config.sections import LoopConfig
+
+#: The shipped route shapes (``[route] shape``).
+SHAPES = ("straight", "l", "s", "loop", "eight")
+
+
+def add_parser(sub: Any) -> None:
+    """Register ``teach`` and its options."""
+    tc = sub.add_parser(
+        "teach",
+        help="teach a route: drive it once and keep key images, odometry and planes",
+        description="Teach a route in simulation: drive one of the shipped shapes in the "
+        "arena (four textured walls and a floor) and write a route folder: key images, the "
+        "odometry between them, the planes they see, the homography between consecutive keys, "
+        "the calibration and the configuration; its log holds the true pose (x_m, z_m, "
+        "phi_deg, arena frame). hbvs repeat follows it. Exit status 0: taught; 3: the drive "
+        "ended early.",
+    )
+    tc.add_argument(
+        "--shape",
+        choices=SHAPES,
+        help=f"the route (default {default(RouteConfig, 'shape')}): straight 0.9 m; l: 0.5 m, "
+        "a quarter turn left, 0.4 m; s: two 50-degree bends; loop: a rounded rectangle driven "
+        "twice; eight: a figure eight (it crosses itself)",
+    )
+    tc.add_argument(
+        "--fidelity",
+        choices=["points", "image"],
+        help="rendered images through the vision front end (default), or projected points",
+    )
+    tc.add_argument(
+        "--speed",
+        type=model_number(RouteConfig, "teach_speed_m_s"),
+        metavar="M/S",
+        help=f"speed of the drive (default {default(RouteConfig, 'teach_speed_m_s'):g})",
+    )
+    common_options(tc, "teach")
+    tc.set_defaults(func=run)
+
+
+def common_options(p: argparse.ArgumentParser, command: str) -> None:
+    """The options ``teach`` and ``repeat`` share."""
+    p.add_argument("--config", type=path_arg, help="TOML file with any part of the configuration")
+    p.add_argument(
+        "--rate",
+        type=model_number(LoopConfig, "rate_hz"),
+        metavar="HZ",
+        help=f"loop rate (default {default(LoopConfig, 'rate_hz'):g})",
+    )
+    p.add_argument(
+        "--seed", type=model_number(SimConfig, "random_seed"), help="random seed (default 0)"
+    )
+    p.add_argument("--out", type=path_arg, help=f"output folder (default runs/{command}-DATE-TIME)")
+    p.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.add_argument(
+        "--progress", action="store_true", help="show a progress bar (default: on a terminal)"
+    )
+    p.add_argument("--json", action="store_true", help="print summary.json instead of text")
+
+
+def put(o: dict[str, Any], path: str, value: Any) -> None:
+    """Set ``o[a][b]... = value`` for ``path = "a.b..."`` (nothing for ``None``)."""
+    if value is None:
+        return
+    *heads, last = path.split(".")
+    for h in heads:
+        o = o.setdefault(h, {})
+    o[last] = value
+
+
+def common_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The config tables the shared flags set."""
+    o: dict[str, Any] = {}
+    put(o, "fidelity", args.fidelity)
+    put(o, "loop.rate_hz", args.rate)
+    put(o, "random_seed", args.seed)
+    return o
+
+
+def run(args: argparse.Namespace) -> int:
+    """``hbvs teach``."""
+    from hbvs.config import resolve_config
+    from hbvs.record.plan import OutputPlan
+    from hbvs.record.runfolder import claim_run_dir
+    from hbvs.sim.routes import teach
+
+    o = common_overrides(args)
+    put(o, "route.shape", args.shape)
+    put(o, "route.teach_speed_m_s", args.speed)
+    config = resolve_config(args.config, o)
+    plan = OutputPlan.of(args, [args.config]).check()
+    show = args.progress or (sys.stderr.isatty() and not args.json)
+    with claim_run_dir(plan.out, "teach", plan.overwrite, **plan.reads) as run_dir:
+        summary = teach(config, run_dir.path, figures=not args.no_figures, progress=show)
+    if args.json:
+        print(json.dumps(summary.as_dict(), indent=2))
+    else:
+        st = summary.state
+        print(
+            f"taught {st['shape']} ({config.fidelity} fidelity): {st['length_m']:.2f} m in "
+            f"{st['teach_time_s']:.1f} s, {st['keys']} keys; ended {summary.stop_reason}"
+        )
+        print(f"route folder: {run_dir.path}")
+    return 0 if summary.converged else EXIT_NOT_REACHED

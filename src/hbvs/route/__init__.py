@@ -1,0 +1,1 @@
+"""Teach and repeat: routes of key images, taught once and followed by their images."""

@@ -1,0 +1,141 @@
+"""Registering camera frames to a route's keys: the image registrar and the route's sensor."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from hbvs.core.camera import Camera
+from hbvs.core.geometry import Pose
+from hbvs.core.measurement import Measurement
+from hbvs.route.progress import Phase, RouteProgress, choose_key
+from hbvs.runtime.step import Sight
+from hbvs.vision.params import EstimatorParams
+from hbvs.vision.tracking import make_estimator
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One camera frame: its time (s), image (8-bit grey, or ``None`` without images) and,
+    in simulation, the true pose.
+    """
+
+    t: float
+    image: np.ndarray | None = None
+    truth: Pose | None = None
+
+
+class FrameLike(Protocol):
+    """A frame or a loop step: what registration needs of either."""
+
+    t: float
+    image: np.ndarray | None
+    truth: Pose | None
+
+
+class ImageRegistrar:
+    """Registration through the vision front end: a key's view is an estimator built on its
+    image (``[vision]`` settings), a frame is registered by estimating it.
+
+    Parameters
+    ----------
+    camera : Camera
+        The camera of the keys and frames.
+    params : EstimatorParams
+        The front end's settings.
+    """
+
+    def __init__(self, camera: Camera, params: EstimatorParams) -> None:
+        self.camera = camera
+        self.params = params
+
+    def view(self, frame: FrameLike) -> Any:
+        """An estimator on the frame's image."""
+        if frame.image is None:
+            raise ValueError("image registration needs frames with images")
+        return make_estimator(frame.image, self.camera, self.params)
+
+    def register(self, view: Any, frame: FrameLike) -> Measurement:
+        """The frame's measurement against the key ``view`` was built on."""
+        if frame.image is None:
+            return Measurement.invalid(frame.t, "no image")
+        return view.estimate(frame.image, frame.t).measurement
+
+
+class Registrar(Protocol):
+    """Registers frames to key frames (:class:`ImageRegistrar`, or the simulator's points)."""
+
+    def view(self, frame: FrameLike) -> Any:
+        """What a key keeps of its frame."""
+        ...
+
+    def register(self, view: Any, frame: FrameLike) -> Measurement:
+        """The frame registered to a key's ``view`` (``H`` from the key to the frame)."""
+        ...
+
+
+class RouteSensor:
+    """The route's sensor: a frame each step, registered to the key the progress names (to
+    every key while localising, choosing among the best matches by :func:`choose_key`).
+
+    Parameters
+    ----------
+    grab : callable
+        ``grab(t) -> Frame``: the camera's frame at time ``t``.
+    registrar : Registrar
+        Registers frames to keys.
+    views : sequence
+        Each key's view, in route order (:meth:`Registrar.view`).
+    progress : RouteProgress
+        Which key to register to; the sensor sets ``measured``.
+    s_keys : sequence of float
+        Each key's place along the route, metres (to choose among keys that look alike,
+        :func:`~hbvs.route.follow.choose_key`).
+    """
+
+    def __init__(
+        self,
+        grab: Callable[[float], Frame],
+        registrar: Registrar,
+        views: Sequence[Any],
+        progress: RouteProgress,
+        s_keys: Sequence[float],
+    ) -> None:
+        if len(views) != len(s_keys):
+            raise ValueError("one view per key")
+        self.grab = grab
+        self.registrar = registrar
+        self.views = list(views)
+        self.progress = progress
+        self.s_keys = list(s_keys)
+        self.registrations = 0
+
+    def sense(self, t: float) -> Sight:
+        """The frame at ``t`` registered to the key ahead (or to the best key)."""
+        frame = self.grab(t)
+        progress = self.progress
+        if progress.phase is Phase.LOCALISE:
+            found: dict[int, Measurement] = {}
+            for j, view in enumerate(self.views):
+                m = self.registrar.register(view, frame)
+                self.registrations += 1
+                if m.valid:
+                    found[j] = m
+            if found:
+                candidates = [(j, m.inliers) for j, m in found.items()]
+                progress.measured = choose_key(candidates, self.s_keys, progress.prefer_s)
+                measurement = found[progress.measured]
+            else:
+                measurement = Measurement.invalid(t, "no key of the route matches")
+        else:
+            progress.measured = progress.ahead
+            measurement = self.registrar.register(self.views[progress.ahead], frame)
+            self.registrations += 1
+        return Sight(measurement, frame.image, None)
+
+    def measure(self, t: float) -> Measurement:
+        """The measurement of :meth:`sense`."""
+        return self.sense(t).measurement

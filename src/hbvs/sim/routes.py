@@ -1,0 +1,308 @@
+"""Teach and repeat in simulation: ``hbvs teach`` and ``hbvs repeat`` without ``--robot``.
+
+Teaching drives one of the shipped shapes (:mod:`hbvs.route.shapes`) in the arena
+(:mod:`hbvs.sim.arena`) with a path driver that knows the true pose (the simulator's stand-in
+for a person with a joystick), while a :class:`~hbvs.route.teach.Teacher` takes the keys from
+the camera and the odometry. Repeating starts where the teaching started (or ``start_offset``
+from it) and follows the route by its images alone; the truth only measures how well.
+Both logs hold the true pose in the arena's frame (``x_m``, ``z_m``, ``phi_deg``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hbvs.config import SimConfig
+from hbvs.core.errors import ConfigError, EstimationError, InputError
+from hbvs.core.geometry import Pose, wrap_angle
+from hbvs.record.console import ProgressBar
+from hbvs.record.driver import Run, execute
+from hbvs.record.summary import RunSummary, SimOutcome, run_summary
+from hbvs.route.folder import Route, read_route
+from hbvs.route.follow import RouteFollower, make_follower
+from hbvs.route.geometry import compose, path_lengths, project_on_path, relative_pose
+from hbvs.route.progress import RouteProgress
+from hbvs.route.sensor import Frame, Registrar, RouteSensor
+from hbvs.route.shapes import shape_path
+from hbvs.route.teach import Teacher
+from hbvs.runtime.loop import RunResult
+from hbvs.runtime.step import Observer, RunInfo, Step
+from hbvs.sim.arena import inside
+from hbvs.sim.build import build_camera, make_wall
+from hbvs.sim.faults import Kidnap
+from hbvs.sim.route_world import (
+    FrameSensor,
+    PathDriver,
+    check_fidelity,
+    grabber,
+    make_registrar,
+    route_timing,
+)
+from hbvs.sim.world import SimDrive, World
+
+#: No move of the start.
+NO_OFFSET = Pose(0.0, 0.0, 0.0)
+#: Seconds of slack a route run gets beyond twice its taught duration.
+SLACK_S = 30.0
+
+
+def teach(
+    config: SimConfig,
+    out_dir: Path,
+    *,
+    figures: bool = True,
+    progress: bool = False,
+    observers: Sequence[Observer] = (),
+) -> RunSummary:
+    """Teach ``config.route.shape`` in the arena; the route folder is ``out_dir``.
+
+    Returns
+    -------
+    RunSummary
+        The teaching run's summary; its ``state`` names the keys taken.
+    """
+    check_fidelity(config)
+    path = shape_path(config.route.shape)
+    camera = build_camera(config)
+    world = World(camera, make_wall(config.scene), path.pose(0))
+    rng = np.random.default_rng(config.random_seed)
+    drive = SimDrive(world, config.robot.drive(), config.robot.whole_steps)
+    speed = config.route.teach_speed_m_s
+    driver = PathDriver(path, world, speed, config.route.follow.lookahead_m)
+    timing = route_timing(config, 2.0 * path.length_m / speed + SLACK_S)
+    source = {"kind": "simulation", "shape": config.route.shape, "fidelity": config.fidelity}
+    teacher = Teacher(
+        out_dir,
+        camera,
+        config.route.keys,
+        make_registrar(config, world, rng),
+        timing.period_s,
+        source,
+    )
+    shown: list[Observer] = [teacher]
+    if progress:
+        shown.append(ProgressBar(f"teach {config.route.shape} ({config.fidelity})"))
+    shown.extend(observers)
+    info = RunInfo(config, camera, None, simulated=True)
+    run = Run(
+        info,
+        FrameSensor(grabber(config, world, rng)),
+        driver,
+        drive,
+        timing,
+        out_dir,
+        figures,
+        shown,
+    )
+
+    def finish(result: RunResult, wall_s: float) -> RunSummary:
+        summary = run_summary(result, driver, config, wall_s, clock="sim")
+        keys = teacher.keys
+        state = {
+            **summary.state,
+            "shape": config.route.shape,
+            "keys": len(keys),
+            "key_reasons": [k.reason for k in keys],
+            "planes_per_key": [
+                len(k.planes) for k in (teacher.route.keys if teacher.route else ())
+            ],
+            "keys_without_plane": [
+                k.index for k in (teacher.route.keys if teacher.route else ()) if not k.planes
+            ],
+            "length_m": teacher.route.length_m if teacher.route else 0.0,
+            "teach_time_s": teacher.t_end,
+        }
+        return replace(summary, state=state)
+
+    return execute(run, finish)
+
+
+class RouteWatch:
+    """Measures a repeat against the taught true path: cross-track error at each step, the
+    place found by projection within a moving window of arc length (a crossing cannot shortcut).
+    """
+
+    def __init__(self, taught: np.ndarray) -> None:
+        self.xz = taught[:, :2]
+        self.s = path_lengths(self.xz)
+        self.place = 0.0
+        self.cross: list[float] = []
+
+    def start(self, run: RunInfo) -> None:
+        """Nothing to set up."""
+
+    def step(self, step: Step) -> None:
+        """Project the true pose on the taught path."""
+        if step.truth is None:
+            return
+        lo, hi = self.place - 0.05, self.place + 0.3
+        here = (step.truth.x, step.truth.z)
+        self.place, cross, _ = project_on_path(self.xz, self.s, here, lo, hi)
+        self.cross.append(cross)
+
+    def close(self) -> None:
+        """Nothing to finish."""
+
+    def stats(self) -> dict[str, float | None]:
+        """RMSE and largest cross-track error (m), and how far along the taught path (m)."""
+        if not self.cross:
+            return {"cross_track_rmse_m": None, "cross_track_max_m": None, "reached_m": 0.0}
+        c = np.array(self.cross)
+        return {
+            "cross_track_rmse_m": float(np.sqrt(np.mean(c**2))),
+            "cross_track_max_m": float(np.max(np.abs(c))),
+            "reached_m": self.place,
+        }
+
+
+def _views(route: Route, registrar: Registrar) -> list[Any]:
+    views = []
+    for key in route.keys:
+        image = route.image_of(key) if key.image is not None else None
+        try:
+            views.append(registrar.view(Frame(0.0, image, key.truth)))
+        except EstimationError as exc:
+            why = f"route {route.folder}: key {key.index} cannot be used: {exc}"
+            raise InputError(why) from None
+        except ValueError as exc:
+            raise InputError(f"route {route.folder}: key {key.index}: {exc}") from None
+    return views
+
+
+def check_route_camera(route: Route, config: SimConfig) -> None:
+    """Refuse a route taught with another camera than the configured one."""
+    mine, theirs = build_camera(config), route.camera
+    if (mine.width, mine.height) != (theirs.width, theirs.height) or not np.allclose(
+        mine.K, theirs.K, rtol=1e-3, atol=1e-3
+    ):
+        raise InputError(
+            f"route {route.folder} was taught with another camera ({theirs.width}x{theirs.height},"
+            f" fx {theirs.K[0, 0]:.1f}) than this one ({mine.width}x{mine.height}, fx "
+            f"{mine.K[0, 0]:.1f}): repeat with the route's --config {route.folder}/config.toml"
+        )
+
+
+def simulated_route(config: SimConfig, route_dir: Path) -> Route:
+    """The route in ``route_dir``, checked for a simulated repeat with ``config``.
+
+    Raises
+    ------
+    InputError
+        Unreadable, not taught in simulation, no key images for image fidelity, another camera.
+    ConfigError
+        Model fidelity.
+    """
+    check_fidelity(config)
+    route = read_route(route_dir, images=config.fidelity == "image")
+    if route.path_truth is None:
+        raise InputError(
+            f"route {route_dir} was not taught in simulation: it has no true path to start from"
+        )
+    check_route_camera(route, config)
+    if config.fidelity == "image" and any(k.image is None for k in route.keys):
+        raise InputError(f"route {route_dir} has no key images: repeat it with --fidelity points")
+    return route
+
+
+def repeat(
+    config: SimConfig,
+    route_dir: Path,
+    out_dir: Path | None,
+    *,
+    figures: bool = True,
+    progress: bool = False,
+    observers: Sequence[Observer] = (),
+    start_offset: Pose = NO_OFFSET,
+) -> RunSummary:
+    """Repeat the route in ``route_dir`` in the arena, starting where it was taught (moved by
+    ``start_offset``, in the taught start's frame).
+
+    Raises
+    ------
+    InputError
+        The route cannot be read or used (another camera, no truth to start from).
+    ConfigError
+        The configuration cannot repeat it (model fidelity, a start outside the arena).
+    """
+    route = simulated_route(config, route_dir)
+    camera = build_camera(config)
+    start = compose(Pose(*route.path_truth[0]), start_offset)
+    if not inside(config.route.arena, start.x, start.z, 0.05):
+        raise ConfigError(f"the start ({start.x:.2f} m, {start.z:.2f} m) is outside the arena")
+    world = World(camera, make_wall(config.scene), start)
+    rng = np.random.default_rng(config.random_seed)
+    registrar = make_registrar(config, world, rng)
+    views = _views(route, registrar)
+    progress_state = RouteProgress()
+    resolution = config.robot.resolution() if config.robot.whole_steps else None
+    follower = make_follower(
+        route, config.controller, config.route.follow, camera, resolution, progress_state
+    )
+    s_keys = [k.s_m for k in route.keys]
+    sensor = RouteSensor(grabber(config, world, rng), registrar, views, progress_state, s_keys)
+    kidnap = Kidnap.from_faults(config.faults)
+    drive = SimDrive(
+        world, config.robot.drive(), config.robot.whole_steps, [kidnap] if kidnap else []
+    )
+    watch = RouteWatch(route.path_truth)
+    shown: list[Observer] = [watch]
+    if progress:
+        shown.append(ProgressBar(f"repeat ({config.fidelity})"))
+    shown.extend(observers)
+    timing = route_timing(config, 2.0 * route.teach_time_s + SLACK_S)
+    info = RunInfo(config, camera, None, simulated=True)
+    run = Run(info, sensor, follower, drive, timing, out_dir, figures, shown)
+
+    def finish(result: RunResult, wall_s: float) -> RunSummary:
+        return repeat_summary(config, result, wall_s, follower, route, start, world.pose, watch)
+
+    return execute(run, finish)
+
+
+def repeat_summary(
+    config: SimConfig,
+    result: RunResult,
+    wall_s: float,
+    follower: RouteFollower,
+    route: Route,
+    start: Pose,
+    final_pose: Pose,
+    watch: RouteWatch,
+) -> RunSummary:
+    """A repeat's summary: the error at the last key's true pose, the cross-track error
+    against the taught path, the time against the teaching's.
+    """
+    target = route.keys[-1].truth or Pose(*route.path_truth[-1])
+    final = relative_pose(target, final_pose)
+    pos_err = math.hypot(final.x, final.z)
+    head_err = abs(math.degrees(float(wrap_angle(final.phi))))
+    reached = pos_err <= config.success.position_m and head_err <= config.success.heading_deg
+    sim = SimOutcome(
+        fidelity=config.fidelity,
+        delay_samples=config.loop.delay_samples,
+        start={"x_m": start.x, "z_m": start.z, "phi_deg": math.degrees(start.phi)},
+        final_pose=final,
+        position_error_m=pos_err,
+        heading_error_deg=head_err,
+        reached_target=reached,
+        success_tolerance=config.success.model_dump(),
+        steps_per_s=result.iterations / wall_s if wall_s > 0 else None,
+    )
+    summary = run_summary(result, follower, config, wall_s, clock="sim", sim=sim)
+    taught = route.teach_time_s
+    state = {
+        **summary.state,
+        **watch.stats(),
+        "route": str(route.folder),
+        "keys": len(route.keys),
+        "keys_left_out": list(route.skipped),
+        "teach_time_s": taught,
+        "repeat_over_teach": result.t_end_s / taught if taught > 0 else None,
+    }
+    return replace(summary, state=state)

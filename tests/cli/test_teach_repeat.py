@@ -1,0 +1,126 @@
+"""hbvs teach and hbvs repeat: a taught route repeated from the command line; every bad route
+or output a one-line error, exit 1, and nothing in the route folder changed."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+
+import pytest
+
+from hbvs.cli import main
+
+from ..support import one_line_error
+
+
+@pytest.fixture(scope="module")
+def route(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("taught") / "route"
+    assert main(["teach", "--fidelity", "points", "--no-figures", "--out", str(folder)]) == 0
+    return folder
+
+
+def _files(folder):
+    return {p: p.stat().st_mtime_ns for p in folder.rglob("*")}
+
+
+def test_teach_then_repeat_prints_what_was_done(route, tmp_path, capsys):
+    capsys.readouterr()
+    out = tmp_path / "run"
+    assert main(["repeat", str(route), "--no-figures", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "repeated 10 keys" in text and "cross-track" in text and "last key reached" in text
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["reached_target"] and summary["route"] == str(route)
+    assert (out / "log.csv").is_file() and (out / "config.toml").is_file()
+
+
+def test_teach_json_names_the_keys(tmp_path, capsys):
+    out = tmp_path / "r"
+    args = ["teach", "--shape", "straight", "--fidelity", "points", "--json", "--no-figures"]
+    assert main([*args, "--out", str(out)]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["shape"] == "straight" and s["keys"] == len(s["key_reasons"]) >= 5
+    assert s["key_reasons"][0] == "start" and s["key_reasons"][-1] == "end"
+
+
+def _broken(tmp_path, route, change):
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(route, copy)
+    change(copy)
+    return copy
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        (lambda r: (r / "route.json").unlink(), r"no route\.json in it"),
+        (lambda r: (r / "route.json").write_text("{"), "damaged"),
+        (
+            lambda r: (r / "route.json").write_text(
+                json.dumps({**json.loads((r / "route.json").read_text()), "keys": []})
+            ),
+            "no keys: teach a route that moves",
+        ),
+        (lambda r: (r / "camera.yaml").write_text("nonsense: 1\n"), "camera"),
+    ],
+    ids=["no route file", "damaged", "empty", "bad calibration"],
+)
+def test_a_bad_route_is_one_line_and_exit_1_and_it_is_left_as_it_was(
+    route, tmp_path, capsys, change, match
+):
+    bad = _broken(tmp_path, route, change)
+    before = _files(bad)
+    capsys.readouterr()
+    assert main(["repeat", str(bad), "--out", str(tmp_path / "run")]) == 1
+    assert re.search(match, one_line_error(capsys))
+    assert _files(bad) == before and not (tmp_path / "run").exists()
+
+
+def test_missing_route_another_camera_and_outputs_inside_the_route_are_refused(
+    route, tmp_path, capsys
+):
+    before = _files(route)
+    assert main(["repeat", str(tmp_path / "nowhere")]) == 1
+    assert "does not exist: teach one first" in one_line_error(capsys)
+    other = tmp_path / "other.toml"
+    other.write_text("[camera]\nwidth = 320\n")
+    assert main(["repeat", str(route), "--config", str(other), "--out", str(tmp_path / "a")]) == 1
+    assert "taught with another camera" in one_line_error(capsys)
+    assert main(["repeat", str(route), "--out", str(route / "run")]) == 1
+    assert "inside the folder" in one_line_error(capsys)
+    assert main(["teach", "--fidelity", "points", "--out", str(route)]) == 1
+    assert "not empty" in one_line_error(capsys)
+    assert _files(route) == before
+
+
+@pytest.mark.slow
+def test_teach_over_a_route_with_overwrite_replaces_its_own_files(tmp_path, capsys):
+    out = tmp_path / "r"
+    args = ["teach", "--shape", "straight", "--fidelity", "image", "--no-figures", "--rate", "5"]
+    assert main([*args, "--out", str(out)]) == 0
+    keys = sorted((out / "keys").glob("key_*.png"))
+    (out / "notes.txt").write_text("mine")
+    assert main([*args, "--shape", "straight", "--fidelity", "points", "--out", str(out)]) == 1
+    assert (
+        main(
+            [
+                "teach",
+                "--shape",
+                "straight",
+                "--fidelity",
+                "points",
+                "--no-figures",
+                "--out",
+                str(out),
+                "--overwrite",
+            ]
+        )
+        == 0
+    )
+    assert (out / "notes.txt").read_text() == "mine"
+    assert not any(k.exists() for k in keys)  # a points route has no key images: none stale
+    assert os.path.getsize(out / "route.json") > 0
