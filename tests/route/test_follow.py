@@ -76,6 +76,13 @@ class Homing:
         return {}
 
 
+def join(f, route, progress, pose, t=0.0):
+    """Place the follower: a first look and a confirming one, standing still."""
+    first = f.update(_seen(route, progress, pose, t - 0.1))
+    assert first.status is Status.HOLD and "confirming" in first.message
+    return f.update(_seen(route, progress, pose, t))
+
+
 def _follower(route=None, **params):
     route = route or _route()
     progress = RouteProgress()
@@ -91,7 +98,7 @@ def _follower(route=None, **params):
 def test_it_places_the_robot_where_the_homography_says_in_metres():
     f, route, progress, _ = _follower()
     truth = Pose(0.02, 0.05, math.radians(3))
-    command = f.update(_seen(route, progress, truth, 0.0))
+    command = join(f, route, progress, truth)
     tel = command.telemetry
     assert (tel["x_route_m"], tel["z_route_m"]) == pytest.approx((0.02, 0.05), abs=1e-9)
     assert tel["phi_route_deg"] == pytest.approx(3.0)
@@ -103,7 +110,7 @@ def test_it_places_the_robot_where_the_homography_says_in_metres():
 @pytest.mark.parametrize(("x", "turn"), [(0.02, +1), (-0.02, -1)])
 def test_off_the_path_it_turns_back_toward_it_and_drives_on(x, turn):
     f, route, progress, _ = _follower()
-    command = f.update(_seen(route, progress, Pose(x, 0.05, 0.0), 0.0))
+    command = join(f, route, progress, Pose(x, 0.05, 0.0))
     assert command.v == pytest.approx(FollowParams().speed_m_s)
     assert math.copysign(1, command.w) == turn  # right of the path (x > 0): turn left (w > 0)
     on_path = f.update(_seen(route, progress, Pose(0.0, 0.06, 0.0), 0.1))
@@ -112,13 +119,14 @@ def test_off_the_path_it_turns_back_toward_it_and_drives_on(x, turn):
 
 def test_heading_far_off_it_turns_on_the_spot():
     f, route, progress, _ = _follower()
-    command = f.update(_seen(route, progress, Pose(0.0, 0.05, math.radians(80)), 0.0))
+    command = join(f, route, progress, Pose(0.0, 0.05, math.radians(80)))
     assert command.v == 0.0 and command.w < 0
 
 
 def test_keys_switch_once_passed_by_the_margin_and_never_back():
     f, route, progress, _ = _follower(switch_margin_m=0.02)
     seen = []
+    join(f, route, progress, Pose(0.0, 0.05, 0.0))
     for z in [0.05, 0.12, 0.16, 0.18, 0.2]:  # as fast as it drives: the odometry agrees
         f.update(_seen(route, progress, Pose(0.0, z, 0.0), (z - 0.05) / 0.05))
         seen.append(progress.ahead)
@@ -129,7 +137,7 @@ def test_keys_switch_once_passed_by_the_margin_and_never_back():
 
 def test_a_registration_far_from_the_odometry_is_refused():
     f, route, progress, _ = _follower()
-    f.update(_seen(route, progress, Pose(0.0, 0.05, 0.0), 0.0))
+    join(f, route, progress, Pose(0.0, 0.05, 0.0))
     jump = f.update(_seen(route, progress, Pose(0.1, 0.06, 0.0), 0.1))  # 10 cm aside in 0.1 s
     assert jump.telemetry["vision"] == 0.0 and f.summary_state()["registrations_rejected"] == 1
     assert jump.telemetry["x_route_m"] == pytest.approx(0.0, abs=1e-6)  # on odometry
@@ -137,7 +145,7 @@ def test_a_registration_far_from_the_odometry_is_refused():
 
 def test_blind_it_follows_odometry_slowed_then_stops_and_localises_anew():
     f, route, progress, _ = _follower(lost_after_s=1.0)
-    f.update(_seen(route, progress, Pose(0.0, 0.05, 0.0), 0.0))
+    join(f, route, progress, Pose(0.0, 0.05, 0.0))
     blind = f.update(Measurement.invalid(0.1, "too few matches"))
     assert blind.v == pytest.approx(FollowParams().speed_m_s * FollowParams().slow_factor)
     assert blind.telemetry["z_route_m"] == pytest.approx(0.05 + 0.05 * 0.1)
@@ -149,7 +157,7 @@ def test_blind_it_follows_odometry_slowed_then_stops_and_localises_anew():
 
 def test_near_the_end_the_homing_controller_takes_over_on_the_last_key():
     f, route, progress, homing = _follower(homing_distance_m=0.12)
-    f.update(_seen(route, progress, Pose(0.0, 0.5, 0.0), 0.0))
+    join(f, route, progress, Pose(0.0, 0.5, 0.0))
     assert progress.phase is Phase.HOME and progress.ahead == 4
     truth = Pose(0.01, 0.55, 0.02)
     command = f.update(_seen(route, progress, truth, 0.1))
@@ -175,3 +183,22 @@ def test_among_look_alikes_the_first_at_the_start_and_the_nearest_when_lost():
     assert choose_key([(4, 30), (1, 200)], s_keys, 3.2) == 1  # too few inliers to be a match
     with pytest.raises(ValueError):
         choose_key([], s_keys, None)
+
+
+def test_it_joins_only_on_two_agreeing_looks_and_searches_one_turn_when_nothing_matches():
+    f, route, progress, _ = _follower(search_turn_rate_rad_s=0.5)
+    first = f.update(_seen(route, progress, Pose(0.0, 0.05, 0.0), 0.0))
+    assert first.status is Status.HOLD and progress.phase is Phase.LOCALISE
+    disagree = f.update(_seen(route, progress, Pose(0.06, 0.05, 0.0), 0.1))
+    assert disagree.status is Status.HOLD and progress.phase is Phase.LOCALISE
+    agree = f.update(_seen(route, progress, Pose(0.06, 0.05, 0.0), 0.2))
+    assert agree.status is Status.RUNNING and progress.phase is Phase.FOLLOW
+    g, route, progress, _ = _follower(search_turn_rate_rad_s=0.5)
+    t, command = 0.0, None
+    while t < 20.0:
+        command = g.update(Measurement.invalid(t, "no key of the route matches"))
+        if command.status is not Status.RUNNING:
+            break
+        assert command.v == 0.0 and command.w == pytest.approx(0.5)
+        t += 0.1
+    assert command.status is Status.LOST and t == pytest.approx(2 * math.pi / 0.5, abs=0.15)

@@ -43,6 +43,13 @@ def add_parser(sub: Any) -> None:
         metavar="X,Z,PHI_DEG",
         help="start this far from the taught start, in its frame (m right, m ahead, deg left)",
     )
+    rp.add_argument(
+        "--method",
+        choices=["hbvs", "odometry", "heading"],
+        default="hbvs",
+        help="hbvs (default); or a baseline: odometry (replay the taught drive blind), heading "
+        "(the same, steered by the key image's horizontal offset, as BearNav)",
+    )
     common_options(rp, "repeat")
     rp.set_defaults(func=run)
 
@@ -76,6 +83,7 @@ def run(args: argparse.Namespace) -> int:
             figures=not args.no_figures,
             progress=show,
             start_offset=offset,
+            method=args.method,
         )
     if args.json:
         print(json.dumps(summary.as_dict(), indent=2))

@@ -85,6 +85,9 @@ class FollowParams(Params):
     lost_after_s: float = Field(
         3.0, gt=0, le=600, description="on odometry alone this long: stop and localise anew"
     )
+    search_turn_rate_rad_s: float = Field(
+        0.4, gt=0, le=10, description="turn rate while looking for the route (one turn at most)"
+    )
 
 
 class RouteConfig(Params):

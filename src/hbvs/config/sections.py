@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -104,6 +104,9 @@ class SensorConfig(Params):
     blur_sigma: float = Field(0.0, ge=0, le=20, description="Gaussian blur, pixels")
     gain: float = Field(1.0, gt=0, le=100, description="exposure factor")
     offset: float = Field(0.0, ge=-255, le=255, description="exposure offset, grey levels")
+    gamma: float = Field(
+        1.0, gt=0, le=10, description="tone curve out = 255 (in / 255)^gamma after the exposure"
+    )
     distortion: tuple[Coefficient, Coefficient, Coefficient, Coefficient, Coefficient] = Field(
         (0.0, 0.0, 0.0, 0.0, 0.0),
         description="lens distortion k1, k2, p1, p2, k3, each in [-100, 100]",
@@ -216,6 +219,15 @@ class FaultParams(Params):
         (0.2, 0.0), description="(dx, dz) the robot is carried, target frame, metres"
     )
     kidnap_turn_deg: float = Field(60.0, ge=-360, le=360, description="turn while carried")
+    kidnap_frame: Literal["target", "robot"] = Field(
+        "target", description="kidnap_move_m in the target's frame, or the robot's (x right)"
+    )
+    wheel_scale_error: float = Field(
+        0.0, ge=-0.5, le=0.5, description="the robot moves this share more than its odometry says"
+    )
+    heading_drift_deg_s: float = Field(
+        0.0, ge=-30, le=30, description="the robot turns this much more than its odometry says"
+    )
 
     @model_validator(mode="after")
     def _check(self) -> FaultParams:

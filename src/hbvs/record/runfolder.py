@@ -48,7 +48,7 @@ RUN_FILES = (
     "camera.yaml",
 )
 #: Patterns of further run files (a sweep's convergence maps, a route's key images).
-RUN_PATTERNS = ("map_*.png", "keys/key_*.png")
+RUN_PATTERNS = ("map_*.png", "keys/key_*.png", "route_*.png")
 
 
 def new_run_dir(command: str, root: Path = Path("runs")) -> Path:

@@ -58,6 +58,9 @@ class _State:
     blind_since: float | None = None
     blind_m: float = 0.0  # driven on odometry alone since the last good registration
     rejected: int = 0
+    candidate: Pose | None = None  # a first placing, waiting to be confirmed
+    search_turned: float = 0.0  # radians turned looking for the route
+    joining: bool = False  # placed anew: the next place is found near the key, not the last
     vision_steps: int = 0
     switches: int = 0
     relocalisations: int = 0
@@ -205,10 +208,16 @@ class RouteFollower:
         m, st, p, progress = measurement, self.state, self.params, self.progress
         if progress.phase is Phase.HOME:
             return self._home(m)
-        relocalise = progress.phase is Phase.LOCALISE
-        predicted = self._predicted(m.t)
-        seen = self._seen(m, None if relocalise else predicted)
-        if seen is not None and not relocalise and predicted is not None:
+        predicted: Pose | None = None
+        if progress.phase is Phase.LOCALISE:
+            placed = self._localise(m)
+            if isinstance(placed, Command):
+                return placed
+            seen = placed
+        else:
+            predicted = self._predicted(m.t)
+            seen = self._seen(m, predicted)
+        if seen is not None and predicted is not None:
             if not self._agrees(seen, predicted, m):
                 seen = None  # another surface than the key's plane, or a wrong match
                 st.rejected += 1
@@ -222,21 +231,22 @@ class RouteFollower:
             st.blind_since = m.t if st.blind_since is None else st.blind_since
             st.blind_m += abs(st.last_command[0]) * max(0.0, m.t - (st.last_t or m.t))
         st.last_t = m.t
-        if pose is None or (relocalise and seen is None):
+        if pose is None:
             st.last_command = (0.0, 0.0)
             return Command.stop(Status.HOLD, m.reason or "localising on the route")
         if st.blind_since is not None and m.t - st.blind_since >= p.lost_after_s:
             st.relocalisations += 1
             st.pose, st.blind_since = None, None
+            st.candidate, st.search_turned = None, 0.0
             progress.phase = Phase.LOCALISE
             progress.prefer_s = st.s
             st.last_command = (0.0, 0.0)
             return Command.stop(Status.HOLD, "lost the route: localising anew")
-        s, cross, _ = self._place(pose, relocalise)
+        s, cross, _ = self._place(pose, st.joining)
         st.pose, st.s = pose, s
-        if relocalise:
-            progress.phase = Phase.FOLLOW
+        if st.joining:
             progress.ahead = self._first_key_ahead(s)
+            st.joining = False
         else:
             ahead = self._key_ahead(s)
             st.switches += ahead != progress.ahead
@@ -257,6 +267,36 @@ class RouteFollower:
             progress.phase = Phase.HOME
             self.homing.reset()
         return self._steer(pose, s, cross, seen is not None)
+
+    def _localise(self, m: Measurement) -> Command | Pose:
+        """Where on the route is it? Two registrations that agree (the second with the first
+        carried on by the motion between them) place it; with none, it turns on the spot to
+        look around, one turn at most, then gives up (``lost``).
+        """
+        st, p, progress = self.state, self.params, self.progress
+        dt = 0.0 if st.last_t is None else max(0.0, m.t - st.last_t)
+        st.last_t = m.t
+        seen = self._seen(m)
+        moved = None
+        if st.candidate is not None:
+            moved = integrate_unicycle(st.candidate, *st.last_command, dt)
+        st.search_turned += abs(st.last_command[1]) * dt
+        if seen is not None and moved is not None and _distance(seen, moved) <= p.gate_m:
+            st.candidate, st.search_turned, st.joining = None, 0.0, True
+            progress.phase = Phase.FOLLOW
+            return seen  # placed: followed from this step on
+        st.candidate = seen
+        if seen is not None:  # stand still for the confirming look
+            st.last_command = (0.0, 0.0)
+            return Command.stop(Status.HOLD, "localising on the route: confirming")
+        if st.search_turned >= 2 * math.pi:
+            st.last_command = (0.0, 0.0)
+            return Command.stop(Status.LOST, "no key of the route in view after a whole turn")
+        st.last_command = (0.0, p.search_turn_rate_rad_s)
+        telemetry = {**st.telemetry, "route_phase": PHASE_CODES.code(Phase.LOCALISE)}
+        return Command(
+            0.0, p.search_turn_rate_rad_s, Status.RUNNING, "looking for the route", telemetry
+        )
 
     def _steer(self, pose: Pose, s: float, cross: float, seen: bool) -> Command:
         """Path following: the curvature of the taught path, and a heading that closes the

@@ -190,6 +190,26 @@ def project_on_path(
     return along, side * float(dist[k]), seg
 
 
+def track(
+    xz: np.ndarray, points: np.ndarray, back_m: float = 0.05, ahead_m: float = 0.3
+) -> tuple[np.ndarray, np.ndarray]:
+    """Place and signed cross-track distance (m) of each of a sequence of points along a path.
+
+    Each point is projected within ``[place - back_m, place + ahead_m]`` of the previous
+    point's place, so that the place moves along the path with the points and a path that
+    crosses itself cannot be shortcut (the cross-track error of a repeat is measured so).
+    """
+    s = path_lengths(xz)
+    place, along, cross = 0.0, [], []
+    for q in np.asarray(points, dtype=float).reshape(-1, 2):
+        place, c, _ = project_on_path(
+            xz, s, (float(q[0]), float(q[1])), place - back_m, place + ahead_m
+        )
+        along.append(place)
+        cross.append(c)
+    return np.array(along), np.array(cross)
+
+
 def point_at(xz: np.ndarray, s: np.ndarray, along: float) -> np.ndarray:
     """The point of a polyline at arc length ``along`` (clamped to its ends), metres."""
     along = float(np.clip(along, s[0], s[-1]))

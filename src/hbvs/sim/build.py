@@ -45,7 +45,9 @@ def make_wall(scene: SceneConfig) -> Wall:
 
 def sensor_effects(sensor: SensorConfig) -> SensorEffects:
     """The renderer's sensor effects, from the ``[sensor]`` table."""
-    return SensorEffects(sensor.noise_std, sensor.blur_sigma, sensor.gain, sensor.offset)
+    return SensorEffects(
+        sensor.noise_std, sensor.blur_sigma, sensor.gain, sensor.offset, sensor.gamma
+    )
 
 
 def build_camera(config: SimConfig) -> Camera:

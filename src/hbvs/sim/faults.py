@@ -34,6 +34,8 @@ class Kidnap:
     at_s: float
     move_m: tuple[float, float]
     turn_deg: float
+    robot_frame: bool = False
+    """``move_m`` in the robot's frame (x to its right, z ahead), not the target's."""
     done: bool = False
 
     @classmethod
@@ -42,7 +44,8 @@ class Kidnap:
         if faults.kidnap_at_s is None:
             return None
         dx, dz = faults.kidnap_move_m
-        return cls(faults.kidnap_at_s, (dx, dz), faults.kidnap_turn_deg)
+        robot = faults.kidnap_frame == "robot"
+        return cls(faults.kidnap_at_s, (dx, dz), faults.kidnap_turn_deg, robot)
 
     def __call__(self, pose: Pose, t: float) -> Pose:
         """The pose after the event at time ``t`` (s): moved once, then as it is."""
@@ -50,8 +53,18 @@ class Kidnap:
             return pose
         self.done = True
         dx, dz = self.move_m
+        if self.robot_frame:  # the robot's axes in the target frame: right (c, s), ahead (-s, c)
+            c, s = math.cos(pose.phi), math.sin(pose.phi)
+            dx, dz = c * dx - s * dz, s * dx + c * dz
         phi = float(wrap_angle(pose.phi + math.radians(self.turn_deg)))
         return Pose(pose.x + dx, pose.z + dz, phi)
+
+
+def slip(faults: FaultParams) -> tuple[float, float]:
+    """The ``(scale, drift rad/s)`` by which the robot moves unlike its odometry
+    (:class:`~hbvs.sim.world.SimDrive`).
+    """
+    return faults.wheel_scale_error, math.radians(faults.heading_drift_deg_s)
 
 
 def scramble_tiles(

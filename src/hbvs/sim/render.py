@@ -50,12 +50,15 @@ class SensorEffects:
         Gaussian blur, pixels (0: none).
     gain, offset : float
         Exposure: ``out = gain * in + offset`` (grey levels).
+    gamma : float
+        Tone curve after the exposure: ``out = 255 (in / 255) ** gamma`` (1: none).
     """
 
     noise_std: float = 0.0
     blur_sigma: float = 0.0
     gain: float = 1.0
     offset: float = 0.0
+    gamma: float = 1.0
 
 
 @functools.cache
@@ -324,6 +327,8 @@ class Renderer:
             img = cv2.GaussianBlur(img, (0, 0), fx.blur_sigma)
         if fx.gain != 1.0 or fx.offset != 0.0:
             img = img * fx.gain + fx.offset
+        if fx.gamma != 1.0:
+            img = 255.0 * (np.clip(img, 0.0, 255.0) / 255.0) ** fx.gamma
         # rounds half to even and saturates to 0..255, as np.clip(np.round(x), 0, 255) would
         if fx.noise_std > 0:
             return cv2.add(img, gaussian_noise(rng, fx.noise_std, img.shape), dtype=cv2.CV_8U)

@@ -19,14 +19,16 @@ from typing import Any
 import numpy as np
 
 from hbvs.config import SimConfig
+from hbvs.control.base import Controller
 from hbvs.core.errors import ConfigError, EstimationError, InputError
 from hbvs.core.geometry import Pose, wrap_angle
 from hbvs.record.console import ProgressBar
 from hbvs.record.driver import Run, execute
 from hbvs.record.summary import RunSummary, SimOutcome, run_summary
+from hbvs.route.baselines import BASELINES, TaughtReplay
 from hbvs.route.folder import Route, read_route
-from hbvs.route.follow import RouteFollower, make_follower
-from hbvs.route.geometry import compose, path_lengths, project_on_path, relative_pose
+from hbvs.route.follow import make_follower
+from hbvs.route.geometry import compose, relative_pose, track
 from hbvs.route.progress import RouteProgress
 from hbvs.route.sensor import Frame, Registrar, RouteSensor
 from hbvs.route.shapes import shape_path
@@ -35,7 +37,7 @@ from hbvs.runtime.loop import RunResult
 from hbvs.runtime.step import Observer, RunInfo, Step
 from hbvs.sim.arena import inside
 from hbvs.sim.build import build_camera, make_wall
-from hbvs.sim.faults import Kidnap
+from hbvs.sim.faults import Kidnap, slip
 from hbvs.sim.route_world import (
     FrameSensor,
     PathDriver,
@@ -72,7 +74,7 @@ def teach(
     camera = build_camera(config)
     world = World(camera, make_wall(config.scene), path.pose(0))
     rng = np.random.default_rng(config.random_seed)
-    drive = SimDrive(world, config.robot.drive(), config.robot.whole_steps)
+    drive = SimDrive(world, config.robot.drive(), config.robot.whole_steps, (), slip(config.faults))
     speed = config.route.teach_speed_m_s
     driver = PathDriver(path, world, speed, config.route.follow.lookahead_m)
     timing = route_timing(config, 2.0 * path.length_m / speed + SLACK_S)
@@ -124,40 +126,34 @@ def teach(
 
 
 class RouteWatch:
-    """Measures a repeat against the taught true path: cross-track error at each step, the
-    place found by projection within a moving window of arc length (a crossing cannot shortcut).
+    """Measures a repeat against the taught true path: the cross-track error of each step's
+    true pose, placed along the path with the steps (:func:`~hbvs.route.geometry.track`).
     """
 
     def __init__(self, taught: np.ndarray) -> None:
         self.xz = taught[:, :2]
-        self.s = path_lengths(self.xz)
-        self.place = 0.0
-        self.cross: list[float] = []
+        self.points: list[tuple[float, float]] = []
 
     def start(self, run: RunInfo) -> None:
         """Nothing to set up."""
 
     def step(self, step: Step) -> None:
-        """Project the true pose on the taught path."""
-        if step.truth is None:
-            return
-        lo, hi = self.place - 0.05, self.place + 0.3
-        here = (step.truth.x, step.truth.z)
-        self.place, cross, _ = project_on_path(self.xz, self.s, here, lo, hi)
-        self.cross.append(cross)
+        """Keep the true position."""
+        if step.truth is not None:
+            self.points.append((step.truth.x, step.truth.z))
 
     def close(self) -> None:
         """Nothing to finish."""
 
     def stats(self) -> dict[str, float | None]:
         """RMSE and largest cross-track error (m), and how far along the taught path (m)."""
-        if not self.cross:
+        if not self.points:
             return {"cross_track_rmse_m": None, "cross_track_max_m": None, "reached_m": 0.0}
-        c = np.array(self.cross)
+        along, c = track(self.xz, np.array(self.points))
         return {
             "cross_track_rmse_m": float(np.sqrt(np.mean(c**2))),
             "cross_track_max_m": float(np.max(np.abs(c))),
-            "reached_m": self.place,
+            "reached_m": float(along[-1]),
         }
 
 
@@ -219,9 +215,11 @@ def repeat(
     progress: bool = False,
     observers: Sequence[Observer] = (),
     start_offset: Pose = NO_OFFSET,
+    method: str = "hbvs",
 ) -> RunSummary:
     """Repeat the route in ``route_dir`` in the arena, starting where it was taught (moved by
-    ``start_offset``, in the taught start's frame).
+    ``start_offset``, in the taught start's frame), with hbvs's follower or one of the
+    baselines (``method``: ``odometry``, ``heading``; :mod:`hbvs.route.baselines`).
 
     Raises
     ------
@@ -241,14 +239,25 @@ def repeat(
     views = _views(route, registrar)
     progress_state = RouteProgress()
     resolution = config.robot.resolution() if config.robot.whole_steps else None
-    follower = make_follower(
-        route, config.controller, config.route.follow, camera, resolution, progress_state
-    )
+    follower: Controller
+    if method == "hbvs":
+        follower = make_follower(
+            route, config.controller, config.route.follow, camera, resolution, progress_state
+        )
+    elif method in BASELINES:
+        gain = config.route.follow.heading_gain if method == "heading" else 0.0
+        follower = TaughtReplay(route, progress_state, float(camera.K[0, 0]), gain)
+    else:
+        raise ConfigError(f"no repeat method {method!r}: choose hbvs, {', '.join(BASELINES)}")
     s_keys = [k.s_m for k in route.keys]
     sensor = RouteSensor(grabber(config, world, rng), registrar, views, progress_state, s_keys)
     kidnap = Kidnap.from_faults(config.faults)
     drive = SimDrive(
-        world, config.robot.drive(), config.robot.whole_steps, [kidnap] if kidnap else []
+        world,
+        config.robot.drive(),
+        config.robot.whole_steps,
+        [kidnap] if kidnap else [],
+        slip(config.faults),
     )
     watch = RouteWatch(route.path_truth)
     shown: list[Observer] = [watch]
@@ -269,7 +278,7 @@ def repeat_summary(
     config: SimConfig,
     result: RunResult,
     wall_s: float,
-    follower: RouteFollower,
+    follower: Controller,
     route: Route,
     start: Pose,
     final_pose: Pose,
@@ -304,5 +313,6 @@ def repeat_summary(
         "keys_left_out": list(route.skipped),
         "teach_time_s": taught,
         "repeat_over_teach": result.t_end_s / taught if taught > 0 else None,
+        "method": getattr(follower, "name", ""),
     }
     return replace(summary, state=state)

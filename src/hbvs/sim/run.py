@@ -20,7 +20,7 @@ from hbvs.record.summary import RunSummary, SimOutcome, run_summary
 from hbvs.runtime.loop import LoopTiming, RunResult
 from hbvs.runtime.step import Observer, RunInfo
 from hbvs.sim.build import build_camera, build_sensor, make_wall
-from hbvs.sim.faults import Kidnap
+from hbvs.sim.faults import Kidnap, slip
 from hbvs.sim.observers import SimVideo, ViewWatch
 from hbvs.sim.world import BEHIND_CAMERA, SimDrive, World, visibility_problem
 
@@ -117,7 +117,9 @@ def simulate(
     controller = make_controller(config.controller, camera, resolution)
     kidnap = Kidnap.from_faults(config.faults)
     events = [kidnap] if kidnap is not None else []
-    drive = SimDrive(world, config.robot.drive(), config.robot.whole_steps, events)
+    drive = SimDrive(
+        world, config.robot.drive(), config.robot.whole_steps, events, slip(config.faults)
+    )
     watch = ViewWatch(world)
     shown: list[Observer] = [watch]
     if progress:

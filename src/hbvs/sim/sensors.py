@@ -9,6 +9,7 @@ come about differs.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -81,7 +82,7 @@ class ImageSensor:
         """The camera image at the world's pose at time ``t``, faults included."""
         fx = self.effects
         gain = self.faults.gain(t)
-        effects = SensorEffects(fx.noise_std, fx.blur_sigma, fx.gain * gain, fx.offset)
+        effects = replace(fx, gain=fx.gain * gain)
         img = self.renderer.render(self.world.pose, effects, self.rng)
         cam = self.renderer.camera
         if (box := self.faults.occluder_px(t, cam.width, cam.height)) is not None:

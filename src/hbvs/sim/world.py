@@ -130,6 +130,10 @@ class SimDrive(Stopping):
     events : sequence of callable
         World events (:class:`~hbvs.sim.faults.Kidnap`): ``event(pose, t) -> pose``, applied
         in order at each step's time ``t = k dt`` before the robot moves on.
+    slip : tuple of float
+        ``(scale, drift)``: the robot moves ``1 + scale`` times what its wheels were set to
+        and turns ``drift`` rad/s more (wheel wear, slip); what ``apply`` returns, the
+        odometry, does not know it.
     """
 
     def __init__(
@@ -138,8 +142,10 @@ class SimDrive(Stopping):
         robot: DiffDrive,
         whole_steps: bool = False,
         events: Sequence[Callable[[Pose, float], Pose]] = (),
+        slip: tuple[float, float] = (0.0, 0.0),
     ) -> None:
         self.world = world
+        self.slip = slip
         self.robot = robot
         self.whole_steps = whole_steps
         self.events = tuple(events)
@@ -160,7 +166,10 @@ class SimDrive(Stopping):
         self.steps += 1
         if self.whole_steps and dt > 0:
             v, w = self._stepped(v, w, dt)
-        self.world.pose = integrate_unicycle(self.world.pose, v, w, dt)
+        scale, drift = self.slip
+        moving = v != 0.0 or w != 0.0
+        true_v, true_w = v * (1 + scale), w * (1 + scale) + (drift if moving else 0.0)
+        self.world.pose = integrate_unicycle(self.world.pose, true_v, true_w, dt)
         self.world.t += dt
         self.stopped = v == 0.0 and w == 0.0
         return v, w

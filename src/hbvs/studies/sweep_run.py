@@ -70,14 +70,17 @@ class SweepInterrupted(Signalled):
 
 
 def execute(
-    tasks: Sequence[Task],
+    tasks: Sequence[Any],
     workers: int | None = None,
     scheduler: str | None = None,
     on_result: Callable[[dict[str, Any]], None] | None = None,
+    fn: Callable[[Any], dict[str, Any]] = run_task,
 ) -> list[dict[str, Any]]:
     """Run tasks locally in ``workers`` processes (default: all cores) or on a Dask cluster.
 
-    Results come back in task order; ``on_result`` sees each as it arrives.
+    Each task is run by ``fn`` (a module-level function: it goes to the workers by name),
+    :func:`run_task` for a sweep's. Results come back in task order; ``on_result`` sees each
+    as it arrives.
 
     Raises
     ------
@@ -93,12 +96,12 @@ def execute(
 
     try:
         if scheduler is not None:
-            _execute_dask(tasks, scheduler, keep)
+            _execute_dask(tasks, scheduler, keep, fn)
         elif (workers or os.cpu_count() or 1) == 1:
             for i, t in enumerate(tasks):
-                keep(i, run_task(t))
+                keep(i, fn(t))
         else:
-            _execute_pool(tasks, workers or os.cpu_count() or 1, keep)
+            _execute_pool(tasks, workers or os.cpu_count() or 1, keep, fn)
     except KeyboardInterrupt as exc:
         rows = [done[i] for i in sorted(done)]
         raise SweepInterrupted(interrupt_signal(exc), rows, len(tasks)) from None
@@ -106,13 +109,16 @@ def execute(
 
 
 def _execute_pool(
-    tasks: Sequence[Task], n: int, keep: Callable[[int, dict[str, Any]], None]
+    tasks: Sequence[Any],
+    n: int,
+    keep: Callable[[int, dict[str, Any]], None],
+    fn: Callable[[Any], dict[str, Any]],
 ) -> None:
     """The local process pool; on any way out but the end, its workers are killed."""
     before = set(multiprocessing.active_children())
     pool = ProcessPoolExecutor(max_workers=n, initializer=detach_worker)
     try:
-        futures = {pool.submit(run_task, t): i for i, t in enumerate(tasks)}
+        futures = {pool.submit(fn, t): i for i, t in enumerate(tasks)}
         for fut in as_completed(futures):
             keep(futures[fut], fut.result())
     except BaseException:
@@ -149,7 +155,10 @@ def _check_reachable(address: str, timeout_s: float = 3.0) -> None:
 
 
 def _execute_dask(
-    tasks: Sequence[Task], address: str, keep: Callable[[int, dict[str, Any]], None]
+    tasks: Sequence[Any],
+    address: str,
+    keep: Callable[[int, dict[str, Any]], None],
+    fn: Callable[[Any], dict[str, Any]],
 ) -> None:
     try:
         from dask.distributed import Client
@@ -167,7 +176,7 @@ def _execute_dask(
         ) from None
     futures: list[Any] = []
     try:
-        futures = client.map(run_task, list(tasks), pure=False)
+        futures = client.map(fn, list(tasks), pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         for fut in dask_completed(futures):
             keep(index[fut.key], fut.result())

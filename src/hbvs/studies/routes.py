@@ -1,0 +1,340 @@
+"""The route study (``hbvs routes``): teach each shape, then repeat it under each fault with
+hbvs and the baselines, on local cores or Dask; a table, a summary and figures.
+
+Faults act between teaching and repeating (:data:`ROUTE_FAULTS`): lighting (exposure and tone
+curve +-50%), an occluder over half the image for 4 s, a kidnap mid-route (0.3 m to the robot's
+right, turned 45 degrees), odometry that under-reads the motion by 10% and drifts 0.3 deg/s,
+one and three consecutive keys deleted, a start 0.2 m off the route. Methods: ``hbvs`` and the
+baselines ``odometry`` and ``heading`` (:mod:`hbvs.route.baselines`).
+
+Output folder: ``routes/SHAPE-sSEED/`` (the taught routes), ``repeats/NAME/`` (each repeat's
+log), ``runs.csv`` (a row a repeat), ``summary.json``, ``route_SHAPE.png``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hbvs.config import SimConfig
+from hbvs.core.errors import ConfigError
+from hbvs.core.tomlio import deep_merge
+
+#: Faults between teaching and repeating: config overrides, start offset (m, m, deg), keys
+#: deleted from the middle of the route.
+ROUTE_FAULTS: dict[str, tuple[dict[str, Any], tuple[float, float, float], int]] = {
+    "none": ({}, (0.0, 0.0, 0.0), 0),
+    "brighter": ({"sensor": {"gain": 1.5, "gamma": 0.67}}, (0.0, 0.0, 0.0), 0),
+    "darker": ({"sensor": {"gain": 0.5, "gamma": 1.5}}, (0.0, 0.0, 0.0), 0),
+    "occluder": (
+        {
+            "faults": {
+                "occluder": [0.25, 0.0, 0.5, 1.0],
+                "occluder_from_s": 6.0,
+                "occluder_until_s": 10.0,
+            }
+        },
+        (0.0, 0.0, 0.0),
+        0,
+    ),
+    "kidnap": (
+        {
+            "faults": {
+                "kidnap_at_s": 8.0,
+                "kidnap_move_m": [0.3, 0.0],
+                "kidnap_turn_deg": 45.0,
+                "kidnap_frame": "robot",
+            }
+        },
+        (0.0, 0.0, 0.0),
+        0,
+    ),
+    "odometry": (
+        {"faults": {"wheel_scale_error": 0.1, "heading_drift_deg_s": 0.3}},
+        (0.0, 0.0, 0.0),
+        0,
+    ),
+    "missing1": ({}, (0.0, 0.0, 0.0), 1),
+    "missing3": ({}, (0.0, 0.0, 0.0), 3),
+    "start_off": ({}, (0.2, 0.0, 0.0), 0),
+}
+METHODS = ("hbvs", "odometry", "heading")
+
+RUN_FIELDS = (
+    "shape",
+    "seed",
+    "fidelity",
+    "fault",
+    "method",
+    "completed",
+    "stop_reason",
+    "final_position_m",
+    "final_heading_deg",
+    "cross_track_rmse_m",
+    "cross_track_max_m",
+    "reached_m",
+    "route_length_m",
+    "teach_time_s",
+    "repeat_time_s",
+    "repeat_over_teach",
+    "keys",
+    "key_switches",
+    "relocalisations",
+    "wall_time_s",
+)
+
+
+@dataclass(frozen=True)
+class TeachTask:
+    """Teach one shape with one seed into ``folder``."""
+
+    config: dict[str, Any]
+    folder: str
+
+
+@dataclass(frozen=True)
+class RepeatTask:
+    """Repeat a taught route under a fault with a method; the run folder is ``out``."""
+
+    shape: str
+    seed: int
+    fault: str
+    method: str
+    config: dict[str, Any]
+    route: str
+    out: str
+
+
+def parse_names(text: str, known: Sequence[str], what: str) -> list[str]:
+    """Comma-separated names, each one of ``known`` (``all`` for every one).
+
+    Raises
+    ------
+    ConfigError
+        An unknown name, or none.
+    """
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if names == ["all"]:
+        return list(known)
+    unknown = [n for n in names if n not in known]
+    if unknown or not names:
+        raise ConfigError(
+            f"{what}: {', '.join(unknown) or 'none given'}; choose from {', '.join(known)}"
+        )
+    return names
+
+
+def run_teach(task: TeachTask) -> dict[str, Any]:
+    """Teach (in a worker); the row says the keys taken."""
+    from hbvs.sim.routes import teach
+
+    s = teach(SimConfig.model_validate(task.config), Path(task.folder), figures=False)
+    return {"folder": task.folder, "converged": s.converged, "keys": s.state["keys"]}
+
+
+def run_repeat(task: RepeatTask) -> dict[str, Any]:
+    """Repeat (in a worker); its row of ``runs.csv``."""
+    from hbvs.core.geometry import Pose
+    from hbvs.sim.routes import repeat
+
+    _, (ox, oz, ophi), _ = ROUTE_FAULTS[task.fault]
+    config = SimConfig.model_validate(task.config)
+    offset = Pose(ox, oz, math.radians(ophi))
+    s = repeat(
+        config,
+        Path(task.route),
+        Path(task.out),
+        figures=False,
+        start_offset=offset,
+        method=task.method,
+    )
+    st, d = s.state, s.as_dict()
+    route = json.loads((Path(task.route) / "route.json").read_text(encoding="utf-8"))
+    return {
+        "shape": task.shape,
+        "seed": task.seed,
+        "fidelity": config.fidelity,
+        "fault": task.fault,
+        "method": task.method,
+        "completed": bool(d["reached_target"]),
+        "stop_reason": str(s.stop_reason),
+        "final_position_m": d["final_error"]["position_m"],
+        "final_heading_deg": d["final_error"]["heading_deg"],
+        "cross_track_rmse_m": st["cross_track_rmse_m"],
+        "cross_track_max_m": st["cross_track_max_m"],
+        "reached_m": st["reached_m"],
+        "route_length_m": route["length_m"],
+        "teach_time_s": route["teach_time_s"],
+        "repeat_time_s": s.end_time_s,
+        "repeat_over_teach": st["repeat_over_teach"],
+        "keys": st["keys"],
+        "key_switches": st.get("key_switches"),
+        "relocalisations": st.get("relocalisations"),
+        "wall_time_s": s.wall_time_s,
+    }
+
+
+def without_keys(route: Path, copy: Path, n: int) -> Path:
+    """A copy of a route with ``n`` consecutive keys deleted from its middle."""
+    shutil.copytree(route, copy, dirs_exist_ok=True)
+    doc = json.loads((copy / "route.json").read_text(encoding="utf-8"))
+    keys = doc["keys"]
+    first = max(1, len(keys) // 2 - n // 2)
+    doc["keys"] = keys[:first] + keys[first + n :]
+    doc["deleted_keys"] = [k["index"] for k in keys[first : first + n]]
+    (copy / "route.json").write_text(json.dumps(doc), encoding="utf-8")
+    return copy
+
+
+def plan(
+    base: dict[str, Any],
+    out: Path,
+    shapes: Sequence[str],
+    seeds: int,
+    faults: Sequence[str],
+    methods: Sequence[str],
+) -> tuple[list[TeachTask], Callable[[], list[RepeatTask]]]:
+    """The teaching tasks, and a function that gives the repeat tasks once they are done
+    (routes with deleted keys are copies of the taught ones).
+    """
+    teach_tasks = []
+    for shape in shapes:
+        for seed in range(seeds):
+            config = deep_merge(base, {"route": {"shape": shape}, "random_seed": seed})
+            teach_tasks.append(TeachTask(config, str(out / "routes" / f"{shape}-s{seed}")))
+
+    def repeats() -> list[RepeatTask]:
+        tasks = []
+        for t in teach_tasks:
+            shape, seed = t.config["route"]["shape"], t.config["random_seed"]
+            for fault in faults:
+                overrides, _, deleted = ROUTE_FAULTS[fault]
+                route = Path(t.folder)
+                if deleted:
+                    route = without_keys(route, route.with_name(f"{route.name}-{fault}"), deleted)
+                config = deep_merge(t.config, overrides)
+                for method in methods:
+                    name = f"{shape}-s{seed}-{fault}-{method}"
+                    tasks.append(
+                        RepeatTask(
+                            shape,
+                            seed,
+                            fault,
+                            method,
+                            config,
+                            str(route),
+                            str(out / "repeats" / name),
+                        )
+                    )
+        return tasks
+
+    return teach_tasks, repeats
+
+
+def _median(values: Sequence[float]) -> float | None:
+    good = [v for v in values if v is not None and math.isfinite(v)]
+    return float(np.median(good)) if good else None
+
+
+def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Per fault and method: runs, completion, cross-track RMSE (median) and max (largest),
+    final error (median), time against the teaching (median).
+    """
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((r["fault"], r["method"]), []).append(r)
+    out = {}
+    for (fault, method), rs in groups.items():
+        maxes = [r["cross_track_max_m"] for r in rs if r["cross_track_max_m"] is not None]
+        out[f"{fault}/{method}"] = {
+            "fault": fault,
+            "method": method,
+            "runs": len(rs),
+            "completed": sum(bool(r["completed"]) for r in rs) / len(rs),
+            "cross_track_rmse_m_median": _median([r["cross_track_rmse_m"] for r in rs]),
+            "cross_track_max_m": max(maxes) if maxes else None,
+            "final_position_m_median": _median([r["final_position_m"] for r in rs]),
+            "final_heading_deg_median": _median([r["final_heading_deg"] for r in rs]),
+            "repeat_over_teach_median": _median([r["repeat_over_teach"] for r in rs]),
+        }
+    return out
+
+
+def table(summary: dict[str, Any]) -> str:
+    """The summary as a plain-text table, a row per fault and method."""
+    head = (
+        f"{'fault':10s} {'method':9s} {'runs':>4s} {'done':>5s} {'rmse mm':>8s} "
+        f"{'max mm':>7s} {'final mm':>9s} {'final deg':>9s} {'x teach':>7s}"
+    )
+
+    def f(v: float | None, scale: float = 1.0, fmt: str = ".1f") -> str:
+        return "-" if v is None else format(v * scale, fmt)
+
+    lines = [head]
+    for g in summary.values():
+        lines.append(
+            f"{g['fault']:10s} {g['method']:9s} {g['runs']:4d} {g['completed'] * 100:4.0f}% "
+            f"{f(g['cross_track_rmse_m_median'], 1000):>8s} {f(g['cross_track_max_m'], 1000):>7s} "
+            f"{f(g['final_position_m_median'], 1000, '.2f'):>9s} "
+            f"{f(g['final_heading_deg_median'], 1, '.3f'):>9s} "
+            f"{f(g['repeat_over_teach_median'], 1, '.2f'):>7s}"
+        )
+    return "\n".join(lines)
+
+
+def run_study(
+    base: dict[str, Any],
+    out: Path,
+    shapes: Sequence[str],
+    seeds: int,
+    faults: Sequence[str],
+    methods: Sequence[str],
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    figures: bool = True,
+) -> dict[str, Any]:
+    """Teach, then repeat; write ``runs.csv``, ``summary.json`` and the figures; returns the
+    summary.
+    """
+    from hbvs.studies.sweep_run import execute
+
+    teach_tasks, repeats = plan(base, out, shapes, seeds, faults, methods)
+    taught = execute(teach_tasks, workers, scheduler, fn=run_teach)
+    failed = [t["folder"] for t in taught if not t["converged"]]
+    rows = execute(repeats(), workers, scheduler, fn=run_repeat)
+    _write_runs(out / "runs.csv", rows)
+    summary = {
+        "study": {
+            "shapes": list(shapes),
+            "seeds": seeds,
+            "faults": list(faults),
+            "methods": list(methods),
+            "fidelity": base.get("fidelity", "image"),
+            "teaching_not_finished": failed,
+        },
+        "groups": summarise(rows),
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    if figures:
+        from hbvs.studies.routes_figures import route_figures
+
+        route_figures(out, rows)
+    return summary
+
+
+def _write_runs(path: Path, rows: Sequence[dict[str, Any]]) -> None:
+    import csv
+
+    with path.open("w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=RUN_FIELDS)
+        writer.writeheader()
+        for r in rows:
+            writer.writerow({k: r.get(k) for k in RUN_FIELDS})
