@@ -113,7 +113,8 @@ def test_off_the_path_it_turns_back_toward_it_and_drives_on(x, turn):
     command = join(f, route, progress, Pose(x, 0.05, 0.0))
     assert command.v == pytest.approx(FollowParams().speed_m_s)
     assert math.copysign(1, command.w) == turn  # right of the path (x > 0): turn left (w > 0)
-    on_path = f.update(_seen(route, progress, Pose(0.0, 0.06, 0.0), 0.1))
+    g, route, progress, _ = _follower()
+    on_path = join(g, route, progress, Pose(0.0, 0.05, 0.0))
     assert on_path.w == pytest.approx(0.0, abs=1e-6)
 
 

@@ -72,9 +72,9 @@ class FollowParams(Params):
         0.12, gt=0, le=10, description="hand over to the homing controller this far from the end"
     )
     gate_m: float = Field(
-        0.03, gt=0, le=10, description="a registration this far from the odometry's is refused"
+        0.015, gt=0, le=10, description="a registration this far from the odometry's is refused"
     )
-    gate_deg: float = Field(8.0, gt=0, le=180, description="... or turned this far from it")
+    gate_deg: float = Field(4.0, gt=0, le=180, description="... or turned this far from it")
     gate_per_m: float = Field(
         0.2, ge=0, le=10, description="the gate widens by this (m, rad) per metre driven blind"
     )

@@ -46,6 +46,7 @@ RUN_FILES = (
     "runs.csv",
     "route.json",
     "camera.yaml",
+    "route.png",
 )
 #: Patterns of further run files (a sweep's convergence maps, a route's key images).
 RUN_PATTERNS = ("map_*.png", "keys/key_*.png", "route_*.png")

@@ -38,6 +38,7 @@ from hbvs.runtime.step import Observer, RunInfo, Step
 from hbvs.sim.arena import inside
 from hbvs.sim.build import build_camera, make_wall
 from hbvs.sim.faults import Kidnap, slip
+from hbvs.sim.route_figures import route_figure
 from hbvs.sim.route_world import (
     FrameSensor,
     PathDriver,
@@ -93,14 +94,7 @@ def teach(
     shown.extend(observers)
     info = RunInfo(config, camera, None, simulated=True)
     run = Run(
-        info,
-        FrameSensor(grabber(config, world, rng)),
-        driver,
-        drive,
-        timing,
-        out_dir,
-        figures,
-        shown,
+        info, FrameSensor(grabber(config, world, rng)), driver, drive, timing, out_dir, False, shown
     )
 
     def finish(result: RunResult, wall_s: float) -> RunSummary:
@@ -120,7 +114,15 @@ def teach(
             "length_m": teacher.route.length_m if teacher.route else 0.0,
             "teach_time_s": teacher.t_end,
         }
-        return replace(summary, state=state)
+        summary = replace(summary, state=state)
+        if figures and teacher.route is not None:
+            route = teacher.route
+            taught = route.path_truth[:, :2] if route.path_truth is not None else route.path[:, :2]
+            keys = np.array([[k.truth.x, k.truth.z] if k.truth else k.pose[:2] for k in route.keys])
+            name = f"taught {config.route.shape} ({len(keys)} keys)"
+            route_figure(out_dir / "route.png", config.route.arena, taught, keys, [], name)
+            summary = summary.with_figures(["route.png"])
+        return summary
 
     return execute(run, finish)
 
@@ -266,10 +268,19 @@ def repeat(
     shown.extend(observers)
     timing = route_timing(config, 2.0 * route.teach_time_s + SLACK_S)
     info = RunInfo(config, camera, None, simulated=True)
-    run = Run(info, sensor, follower, drive, timing, out_dir, figures, shown)
+    run = Run(info, sensor, follower, drive, timing, out_dir, False, shown)
 
     def finish(result: RunResult, wall_s: float) -> RunSummary:
-        return repeat_summary(config, result, wall_s, follower, route, start, world.pose, watch)
+        summary = repeat_summary(config, result, wall_s, follower, route, start, world.pose, watch)
+        if figures and out_dir is not None and watch.points:
+            taught = route.path_truth[:, :2]
+            keys = np.array([[k.truth.x, k.truth.z] for k in route.keys if k.truth])
+            xz = np.array(watch.points)
+            title = f"repeat ({method}): {len(route.keys)} keys"
+            runs = [(method, xz, "-", "tab:blue")]
+            route_figure(out_dir / "route.png", config.route.arena, taught, keys, runs, title)
+            summary = summary.with_figures(["route.png"])
+        return summary
 
     return execute(run, finish)
 

@@ -326,7 +326,8 @@ def run_study(
     if figures:
         from hbvs.studies.routes_figures import route_figures
 
-        route_figures(out, rows)
+        arena = SimConfig.model_validate(base).route.arena
+        route_figures(out, rows, arena)
     return summary
 
 

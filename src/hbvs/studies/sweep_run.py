@@ -74,7 +74,7 @@ def execute(
     workers: int | None = None,
     scheduler: str | None = None,
     on_result: Callable[[dict[str, Any]], None] | None = None,
-    fn: Callable[[Any], dict[str, Any]] = run_task,
+    fn: Callable[[Any], dict[str, Any]] | None = None,
 ) -> list[dict[str, Any]]:
     """Run tasks locally in ``workers`` processes (default: all cores) or on a Dask cluster.
 
@@ -87,6 +87,7 @@ def execute(
     SweepInterrupted
         Ctrl-C or a stop signal: the workers are stopped; it holds the rows done.
     """
+    fn = fn or run_task  # looked up now: a test may stand another in
     done: dict[int, dict[str, Any]] = {}
 
     def keep(i: int, row: dict[str, Any]) -> None:
