@@ -1,9 +1,10 @@
-"""What the run commands share after parsing: exit codes and the recorders."""
+"""What the run commands share after parsing: exit codes, reports and the recorders."""
 
 from __future__ import annotations
 
 import argparse
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 #: Exit status of a run that ended without reaching the target.
@@ -17,6 +18,18 @@ def exit_status(summary: Mapping[str, Any]) -> int:
     if summary["converged"]:
         return 0
     return 1 if StopReason(summary["stop_reason"]).fault else EXIT_NOT_REACHED
+
+
+def report_real_run(summary: Any, run_dir: Path, as_json: bool) -> int:
+    """Print what a run on hardware did (its summary as JSON, or two lines); its exit status."""
+    import json
+
+    if as_json:
+        print(json.dumps(summary.as_dict(), indent=2))
+    else:
+        print(f"ended {summary.stop_reason} after {summary.end_time_s:.1f} s: {summary.message}")
+        print(f"run folder: {run_dir}")
+    return exit_status(summary)
 
 
 def recorders(args: argparse.Namespace) -> list[Any]:

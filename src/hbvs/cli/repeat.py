@@ -10,12 +10,15 @@ import argparse
 import json
 import math
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from hbvs.cli.args import parse_start, path_arg
-from hbvs.cli.common import EXIT_NOT_REACHED
+from hbvs.cli.args import model_number, parse_start, path_arg
+from hbvs.cli.common import EXIT_NOT_REACHED, report_real_run
+from hbvs.cli.robot_args import robot_options, ros2_camera_options, ros2_options
 from hbvs.cli.teach import common_options, common_overrides
+from hbvs.config.sections import LoopConfig
 
 
 def add_parser(sub: Any) -> None:
@@ -51,7 +54,25 @@ def add_parser(sub: Any) -> None:
         "(the same, steered by the key image's horizontal offset, as BearNav)",
     )
     common_options(rp, "repeat")
-    rp.set_defaults(func=run)
+    robot = rp.add_argument_group(
+        "on a robot",
+        "repeat on hardware instead of in simulation: the route's key images "
+        "against a live camera, in real time, with hbvs run's safety (every way out stops the "
+        "robot)",
+    )
+    robot_options(robot, required=False)
+    robot.add_argument("--camera", help="device index, file, URL, pipeline, epuck, ros2[:TOPIC]")
+    robot.add_argument(
+        "--calibration", type=path_arg, help="the camera's calibration (default: the route's)"
+    )
+    robot.add_argument(
+        "--duration",
+        type=model_number(LoopConfig, "duration_s"),
+        metavar="SECONDS",
+        help="time limit (default: twice the teaching and 30 s)",
+    )
+    ros2_camera_options(robot)
+    rp.set_defaults(func=run, usage_error=rp.error)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -69,6 +90,10 @@ def run(args: argparse.Namespace) -> int:
     if config_file is None and (route_dir / "config.toml").is_file():
         config_file = route_dir / "config.toml"
     config = resolve_config(config_file, common_overrides(args))
+    if args.robot is not None:
+        return repeat_on_robot(args, config, route_dir, config_file)
+    if args.camera is not None:
+        args.usage_error("--camera repeats on a robot: name it with --robot")
     plan = OutputPlan.of(args, [config_file], [route_dir]).check()
     offset = NO_OFFSET
     if args.start_offset is not None:
@@ -107,3 +132,113 @@ def run(args: argparse.Namespace) -> int:
         )
         print(f"run folder: {run_dir.path}")
     return 0 if summary["reached_target"] else EXIT_NOT_REACHED
+
+
+def _route_with_images(route_dir: Path) -> Any:
+    """The route, which a camera can follow only by its key images."""
+    from hbvs.core.errors import InputError
+    from hbvs.route.folder import read_route
+
+    route = read_route(route_dir)
+    if any(k.image is None for k in route.keys):
+        raise InputError(
+            f"route {route_dir} has no key images (points fidelity): teach it with images"
+        )
+    return route
+
+
+def _key_views(route: Any, camera: Any, config: Any) -> tuple[Any, list[Any]]:
+    """The image registrar and each key's view (an estimator on its image)."""
+    from hbvs.core.errors import EstimationError, InputError
+    from hbvs.route.sensor import Frame, ImageRegistrar
+
+    if (camera.width, camera.height) != (route.camera.width, route.camera.height):
+        raise InputError(
+            f"route {route.folder} was taught at {route.camera.width}x{route.camera.height}, "
+            f"the camera's calibration is {camera.width}x{camera.height}: teach it with this "
+            "camera"
+        )
+    registrar = ImageRegistrar(camera, config.vision)
+    try:
+        views = [registrar.view(Frame(0.0, route.image_of(k))) for k in route.keys]
+    except EstimationError as exc:
+        raise InputError(f"route {route.folder}: a key image cannot be used: {exc}") from None
+    return registrar, views
+
+
+def repeat_on_robot(
+    args: argparse.Namespace, config: Any, route_dir: Path, config_file: Any
+) -> int:
+    """``hbvs repeat ROUTE --robot ... --camera ...``: the route on hardware, in real time."""
+    import time
+    from contextlib import ExitStack
+
+    from hbvs.cli.robot_io import open_robot_safely, open_run_camera
+    from hbvs.core.imageio import check_image
+    from hbvs.record.console import StatusLine
+    from hbvs.record.driver import Run, execute
+    from hbvs.record.plan import OutputPlan
+    from hbvs.record.runfolder import claim_run_dir
+    from hbvs.record.summary import RealOutcome, run_summary
+    from hbvs.robot.ros2_topics import is_ros2_spec
+    from hbvs.route.folder import CAMERA_FILE
+    from hbvs.route.follow import make_follower
+    from hbvs.route.geometry import relative_pose
+    from hbvs.route.progress import RouteProgress
+    from hbvs.route.sensor import Frame, RouteSensor
+    from hbvs.runtime.loop import LoopTiming
+    from hbvs.runtime.step import RunInfo
+    from hbvs.sources.ros2 import open_ros2_camera, run_camera
+
+    if args.camera is None:
+        args.usage_error("the following arguments are required with --robot: --camera")
+    route = _route_with_images(route_dir)
+    calibration = args.calibration or route_dir / CAMERA_FILE
+    plan = OutputPlan.of(args, [config_file, calibration], [route_dir]).check()
+    ros2 = ros2_options(args)
+    timing = LoopTiming.from_config(config.loop, realtime=True)
+    seconds = args.duration or max(timing.duration_s, 2.0 * route.teach_time_s + 30.0)
+    timing = replace(timing, duration_s=seconds)
+    with ExitStack() as stack:
+        ros2_source = None
+        if is_ros2_spec(args.camera):
+            ros2_source, camera = open_ros2_camera(calibration, args.camera, ros2)
+            stack.callback(ros2_source.close)  # closed however the set-up below fails
+        else:
+            camera = run_camera(calibration, args.camera)
+        registrar, views = _key_views(route, camera, config)
+        progress = RouteProgress()
+        resolution = config.robot.resolution()
+        follower = make_follower(
+            route, config.controller, config.route.follow, camera, resolution, progress
+        )
+        run_dir = stack.enter_context(
+            claim_run_dir(plan.out, "repeat", plan.overwrite, **plan.reads)
+        )
+        drive, link = open_robot_safely(args, stack, ros2)
+        observers = [StatusLine()] if not args.json and sys.stderr.isatty() else []
+        source = open_run_camera(args, stack, ros2, drive, link, ros2_source)
+        frames = [0]
+
+        def grab(t: float) -> Frame:
+            _, image = source.read()
+            image = check_image(image, "camera frame")
+            frames[0] += 1
+            received = getattr(source, "arrived_s", None)
+            age = time.monotonic() - received if received else 0.0
+            return Frame(t, image, None, age)
+
+        s_keys = [k.s_m for k in route.keys]
+        sensor = RouteSensor(grab, registrar, views, progress, s_keys)
+        info = RunInfo(config, camera, None, simulated=False)
+        run = Run(info, sensor, follower, drive, timing, run_dir.path, False, observers)
+
+        def summarise(result: Any, wall_s: float) -> Any:
+            last = route.keys[-1].pose
+            pose = follower.state.pose
+            estimate = relative_pose(last, pose) if pose is not None else None
+            real = RealOutcome(estimate, frames[0])
+            return run_summary(result, follower, config, wall_s, real=real)
+
+        summary = execute(run, summarise)
+    return report_real_run(summary, run_dir.path, args.json)

@@ -8,12 +8,14 @@ from typing import Any
 from hbvs.cli.args import positive
 
 
-def robot_options(p: argparse.ArgumentParser) -> None:
+def robot_options(p: argparse.ArgumentParser, required: bool = True) -> None:
     """``--robot``, ``--protocol``, ``--baud``, ``--epuck2`` and the ROS 2 topic flags."""
     from hbvs.robot.ros2_topics import PRESETS
 
     p.add_argument(
-        "--robot", required=True, help="epuck:PORT, epuck2:HOST[:PORT], dry-run or ros2[:TOPIC]"
+        "--robot",
+        required=required,
+        help="epuck:PORT, epuck2:HOST[:PORT], dry-run or ros2[:TOPIC]",
     )
     p.add_argument("--protocol", choices=["ascii", "binary"], default="ascii")
     p.add_argument("--baud", type=positive(int, most=4_000_000), default=115200)

@@ -8,16 +8,16 @@ a stop signal N (the robot is stopped and the run folder finished first).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
 from hbvs.cli.args import path_arg, run_options
-from hbvs.cli.common import exit_status, recorders
+from hbvs.cli.common import recorders, report_real_run
 from hbvs.cli.configs import run_config
-from hbvs.cli.robot_args import robot_model, robot_options, ros2_camera_options, ros2_options
+from hbvs.cli.robot_args import robot_options, ros2_camera_options, ros2_options
+from hbvs.cli.robot_io import open_robot_safely, open_run_camera
 
 
 def add_parser(sub: Any) -> None:
@@ -68,11 +68,8 @@ def run(args: argparse.Namespace) -> int:
     from hbvs.record.frames import FrameRecorder
     from hbvs.record.plan import OutputPlan
     from hbvs.record.runfolder import claim_run_dir
-    from hbvs.robot.factory import open_robot
     from hbvs.robot.ros2_topics import is_ros2_spec
     from hbvs.runtime.sensor import CameraSensor
-    from hbvs.runtime.shutdown import stop_on_signal, stop_robot
-    from hbvs.sources.camera import LatestFrame, open_live_camera
     from hbvs.sources.ros2 import open_ros2_camera, run_camera
     from hbvs.vision.tracking import make_estimator
 
@@ -89,24 +86,14 @@ def run(args: argparse.Namespace) -> int:
             stack.callback(ros2_source.close)  # closed however the set-up below fails
         target = read_image(args.target)
         estimator = make_estimator(target, camera, config.vision)  # checks the target first
-        robot = robot_model(args)
         run_dir = stack.enter_context(claim_run_dir(plan.out, "run", plan.overwrite, **plan.reads))
-        drive, link = open_robot(ros2.robot_spec(args.robot), args.protocol, args.baud, robot)
-        if link is not None:
-            stack.callback(link.close)
-        stack.callback(stop_robot, drive)
-        stack.enter_context(stop_on_signal(drive))  # from here on, a signal stops the robot
+        drive, link = open_robot_safely(args, stack, ros2)
         observers = recorders(args)
         if args.record:
             observers.insert(0, stack.enter_context(FrameRecorder(args.record)))
         if not args.json and sys.stderr.isatty():
             observers.append(StatusLine())
-        if ros2_source is not None:  # the freshest frame, as open_live_camera hands out
-            source = LatestFrame(ros2_source)
-        else:
-            source = open_live_camera(ros2.camera_spec(args.camera), link)
-        stack.callback(source.close)
-        stack.callback(stop_robot, drive)  # however the run ends, the robot stops before all
+        source = open_run_camera(args, stack, ros2, drive, link, ros2_source)
         controller = make_controller(config.controller, camera, config.robot.resolution())
         summary = run_session(
             config,
@@ -117,9 +104,4 @@ def run(args: argparse.Namespace) -> int:
             realtime=True,
             observers=observers,
         )
-    if args.json:
-        print(json.dumps(summary.as_dict(), indent=2))
-    else:
-        print(f"ended {summary.stop_reason} after {summary.end_time_s:.1f} s: {summary.message}")
-        print(f"run folder: {run_dir.path}")
-    return exit_status(summary)
+    return report_real_run(summary, run_dir.path, args.json)

@@ -19,13 +19,14 @@ from hbvs.vision.tracking import make_estimator
 
 @dataclass(frozen=True)
 class Frame:
-    """One camera frame: its time (s), image (8-bit grey, or ``None`` without images) and,
-    in simulation, the true pose.
+    """One camera frame: its time (s), image (8-bit grey, or ``None`` without images), in
+    simulation the true pose, and from a live camera its age when read (s).
     """
 
     t: float
     image: np.ndarray | None = None
     truth: Pose | None = None
+    age_s: float = 0.0
 
 
 class FrameLike(Protocol):
@@ -78,8 +79,9 @@ class Registrar(Protocol):
 
 
 class RouteSensor:
-    """The route's sensor: a frame each step, registered to the key the progress names (to
-    every key while localising, choosing among the best matches by :func:`choose_key`).
+    """The route's sensor: a frame each step, registered to the key the progress names (while
+    localising, to the keys in turn until a clear match, choosing among the matches by
+    :func:`~hbvs.route.progress.choose_key`).
 
     Parameters
     ----------
@@ -112,6 +114,8 @@ class RouteSensor:
         self.progress = progress
         self.s_keys = list(s_keys)
         self.registrations = 0
+        #: A registration with this many inliers (and half the matches) ends a search.
+        self.sure_inliers = 40
 
     def sense(self, t: float) -> Sight:
         """The frame at ``t`` registered to the key ahead (or to the best key)."""
@@ -119,11 +123,13 @@ class RouteSensor:
         progress = self.progress
         if progress.phase is Phase.LOCALISE:
             found: dict[int, Measurement] = {}
-            for j, view in enumerate(self.views):
-                m = self.registrar.register(view, frame)
+            for j in self._search_order():
+                m = self.registrar.register(self.views[j], frame)
                 self.registrations += 1
                 if m.valid:
                     found[j] = m
+                    if m.inliers >= self.sure_inliers and m.inliers >= 0.5 * m.matches:
+                        break  # a clear match, in the order the choice prefers: enough
             if found:
                 candidates = [(j, m.inliers) for j, m in found.items()]
                 progress.measured = choose_key(candidates, self.s_keys, progress.prefer_s)
@@ -134,7 +140,19 @@ class RouteSensor:
             progress.measured = progress.ahead
             measurement = self.registrar.register(self.views[progress.ahead], frame)
             self.registrations += 1
+        if frame.age_s > 0:  # a live frame's age adds to the command's latency
+            measurement = measurement.with_latency(measurement.latency_s + frame.age_s)
         return Sight(measurement, frame.image, None)
+
+    def _search_order(self) -> list[int]:
+        """The keys in the order localising tries them: along the route at the start, by
+        distance from the last known place afterwards (a clear match ends the search, so a
+        live loop localises in a few registrations, not one a key).
+        """
+        prefer = self.progress.prefer_s
+        if prefer is None:
+            return sorted(range(len(self.views)), key=lambda j: self.s_keys[j])
+        return sorted(range(len(self.views)), key=lambda j: abs(self.s_keys[j] - prefer))
 
     def measure(self, t: float) -> Measurement:
         """The measurement of :meth:`sense`."""

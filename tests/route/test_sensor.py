@@ -1,0 +1,66 @@
+"""The route's sensor: the key it registers to, how it searches while localising, a live
+frame's age in the latency."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hbvs.core.measurement import Measurement
+from hbvs.route.progress import Phase, RouteProgress
+from hbvs.route.sensor import Frame, RouteSensor
+
+
+class Counting:
+    """Registers view ``j`` with ``inliers[j]`` inliers of 100 matches (0: no match)."""
+
+    def __init__(self, inliers):
+        self.inliers = inliers
+        self.calls = []
+        self.last_inliers = None
+
+    def view(self, frame, region=None):
+        raise AssertionError("views are given")
+
+    def register(self, view, frame):
+        self.calls.append(view)
+        n = self.inliers[view]
+        if not n:
+            return Measurement.invalid(frame.t, "no match")
+        return Measurement(t=frame.t, valid=True, H=np.eye(3), matches=100, inliers=n)
+
+
+def _sensor(inliers, prefer=None, age=0.0):
+    progress = RouteProgress(prefer_s=prefer)
+    registrar = Counting(inliers)
+    s_keys = [0.0, 0.5, 1.0, 1.5, 2.0]
+    sensor = RouteSensor(lambda t: Frame(t, None, None, age), registrar, range(5), progress, s_keys)
+    return sensor, registrar, progress
+
+
+def test_localising_tries_keys_along_the_route_and_stops_at_a_clear_match():
+    sensor, registrar, progress = _sensor([0, 90, 95, 0, 0])
+    m = sensor.sense(0.0).measurement
+    assert registrar.calls == [0, 1] and progress.measured == 1 and m.inliers == 90
+
+
+def test_localising_anew_starts_near_the_last_known_place():
+    sensor, registrar, progress = _sensor([0, 0, 0, 30, 90], prefer=1.9)
+    sensor.sense(0.0)
+    assert registrar.calls == [4] and progress.measured == 4
+
+
+def test_without_a_clear_match_every_key_is_tried_and_the_best_chosen():
+    sensor, registrar, progress = _sensor([0, 25, 0, 30, 0])
+    m = sensor.sense(0.0).measurement
+    # 25 is within 80% of the best 30: the first along the route of the two (look-alikes)
+    assert registrar.calls == [0, 1, 2, 3, 4] and progress.measured == 1 and m.valid
+    none, registrar, _ = _sensor([0, 0, 0, 0, 0])
+    assert not none.sense(0.0).measurement.valid
+
+
+def test_following_registers_the_key_ahead_only_and_a_live_frame_s_age_is_latency():
+    sensor, registrar, progress = _sensor([50, 50, 50, 50, 50], age=0.12)
+    progress.phase, progress.ahead = Phase.FOLLOW, 2
+    m = sensor.sense(1.0).measurement
+    assert registrar.calls == [2] and progress.measured == 2
+    assert m.latency_s == 0.12
