@@ -11,8 +11,9 @@ import json
 import sys
 from typing import Any
 
-from hbvs.cli.args import OVERWRITE_HELP, default, model_number, path_arg
+from hbvs.cli.args import OVERWRITE_HELP, default, model_number, path_arg, positive
 from hbvs.cli.common import EXIT_NOT_REACHED
+from hbvs.cli.robot_args import robot_options, ros2_camera_options
 from hbvs.config.model import SimConfig
 from hbvs.config.route import RouteConfig
 from hbvs.config.sections import LoopConfig
@@ -52,7 +53,31 @@ def add_parser(sub: Any) -> None:
         help=f"speed of the drive (default {default(RouteConfig, 'teach_speed_m_s'):g})",
     )
     common_options(tc, "teach")
-    tc.set_defaults(func=run)
+    robot = tc.add_argument_group(
+        "on a robot",
+        "drive a robot by hand from this terminal (keys: w forward, x back, a/d "
+        "forward left/right, j/l turn on the spot, s stop, +/- faster/slower, q done) while "
+        "the camera's frames become the route's keys; the robot is stopped however it ends",
+    )
+    robot_options(robot, required=False)
+    robot.add_argument("--camera", help="device index, file, URL, pipeline, epuck, ros2[:TOPIC]")
+    robot.add_argument("--calibration", type=path_arg, help="the camera's calibration")
+    robot.add_argument(
+        "--turn-rate",
+        type=positive(float, most=20),
+        default=0.8,
+        metavar="RAD/S",
+        help="turn rate of j and l (a and d arc at half of it; default 0.8)",
+    )
+    robot.add_argument(
+        "--duration",
+        type=model_number(LoopConfig, "duration_s"),
+        default=600.0,
+        metavar="SECONDS",
+        help="the longest drive (default 600)",
+    )
+    ros2_camera_options(robot)
+    tc.set_defaults(func=run, usage_error=tc.error)
 
 
 def common_options(p: argparse.ArgumentParser, command: str) -> None:
@@ -106,6 +131,12 @@ def run(args: argparse.Namespace) -> int:
     put(o, "route.shape", args.shape)
     put(o, "route.teach_speed_m_s", args.speed)
     config = resolve_config(args.config, o)
+    if args.robot is not None:
+        from hbvs.cli.teach_robot import teach_on_robot
+
+        return teach_on_robot(args, config)
+    if args.camera is not None:
+        args.usage_error("--camera teaches on a robot: name it with --robot")
     plan = OutputPlan.of(args, [args.config]).check()
     show = args.progress or (sys.stderr.isatty() and not args.json)
     with claim_run_dir(plan.out, "teach", plan.overwrite, **plan.reads) as run_dir:

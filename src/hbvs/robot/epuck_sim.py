@@ -110,6 +110,12 @@ class SimulatedEpuck:
             self._advance()
             return self._pose
 
+    def place(self, pose: Pose) -> None:
+        """Pick the robot up and put it down at ``pose`` (its wheels keep their speeds)."""
+        with self._lock:
+            self._advance()
+            self._pose = pose
+
     def _set_speed(self, left: int, right: int) -> None:
         with self._lock:
             self._advance()

@@ -1,0 +1,133 @@
+"""hbvs teach on a robot driven by hand: keys typed into the terminal drive the simulated
+e-puck (its firmware on a pty), an MJPEG camera shows the arena from its pose, the frames
+become the route's keys; the route is then repeated by the same robot, by its images."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from hbvs.cli import main
+from hbvs.config import resolve_config
+from hbvs.control.base import Status
+from hbvs.control.keyboard import KeyboardDriver
+from hbvs.core.camera_files import save_camera
+from hbvs.core.geometry import Pose
+from hbvs.core.measurement import Measurement
+from hbvs.robot.epuck_sim import SimulatedEpuck
+from hbvs.route.folder import read_route
+from hbvs.sim.arena import arena_scene
+from hbvs.sim.build import build_camera
+from hbvs.sim.render import Renderer, SensorEffects
+from hbvs.sim.stream import MjpegServer
+
+from ..support import one_line_error
+
+
+def test_each_key_sets_the_command_it_names_until_the_next():
+    typed = iter(["w", "", "a", "+", "j", "x", " ", "zq"])
+    driver = KeyboardDriver(lambda: next(typed), 0.05, 1.0)
+    m = Measurement.invalid(0.0, "teaching")
+    commands = [driver.update(m) for _ in range(8)]
+    assert [(c.v, c.w) for c in commands[:3]] == [(0.05, 0.0), (0.05, 0.0), (0.05, 0.5)]
+    assert (commands[3].v, commands[3].w) == pytest.approx((0.0625, 0.625))  # faster
+    assert (commands[4].v, commands[4].w) == pytest.approx((0.0, 1.25))  # on the spot
+    assert commands[5].v == pytest.approx(-0.0625) and commands[6].v == 0.0
+    assert commands[6].status is Status.RUNNING  # standing by hand is no loss of the target
+    assert commands[7].status is Status.CONVERGED and driver.summary_state()["keys_pressed"] == 8
+
+
+def test_teaching_by_hand_needs_a_terminal(tmp_path, capsys):
+    code = main(["teach", "--robot", "dry-run", "--camera", "0", "--out", str(tmp_path / "r")])
+    assert code == 1 and "not one: run it in a terminal" in one_line_error(capsys)
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.slow
+def test_a_route_driven_by_hand_is_repeated_by_its_images(tmp_path, capsys):
+    config = resolve_config()
+    camera = build_camera(config)
+    save_camera(camera, tmp_path / "camera.yaml")
+    renderer = Renderer(
+        arena_scene(config.route.arena),
+        camera,
+        SensorEffects(noise_std=2.0),
+        np.random.default_rng(2),
+    )
+    start = Pose(0.0, -0.7, 0.0)
+    route = tmp_path / "route"
+    with (
+        SimulatedEpuck(start=start) as robot,
+        MjpegServer(lambda: renderer.render(robot.pose), fps=25) as cam,
+    ):
+        master, slave = os.openpty()
+        args = [
+            sys.executable,
+            "-m",
+            "hbvs",
+            "teach",
+            "--robot",
+            f"epuck:{robot.port}",
+            "--protocol",
+            "binary",
+            "--camera",
+            cam.url,
+            "--calibration",
+            str(tmp_path / "camera.yaml"),
+            "--rate",
+            "5",
+            "--out",
+            str(route),
+            "--json",
+        ]
+        proc = subprocess.Popen(args, stdin=slave, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        os.close(slave)
+        try:
+            time.sleep(4.0)  # the link and the camera come up
+            for key, hold in (("w", 5.0), ("a", 3.0), ("w", 3.0), ("q", 0.0)):
+                os.write(master, key.encode())
+                time.sleep(hold)
+            out, err = proc.communicate(timeout=60)
+        finally:
+            proc.kill()
+            os.close(master)
+        assert proc.returncode == 0, err.decode()
+        assert robot.speed == (0, 0)
+        taught = json.loads(out)
+        assert taught["keys"] >= 4 and taught["length_m"] > 0.4
+        end = robot.pose
+        keys = read_route(route).keys
+        assert keys[0].reason == "start" and keys[-1].reason == "end"
+        # back to the start, and the route again, by its images
+        robot.place(start)
+        capsys.readouterr()
+        code = main(
+            [
+                "repeat",
+                str(route),
+                "--robot",
+                f"epuck:{robot.port}",
+                "--protocol",
+                "binary",
+                "--camera",
+                cam.url,
+                "--rate",
+                "5",
+                "--out",
+                str(tmp_path / "run"),
+                "--json",
+            ]
+        )
+        final = robot.pose
+        assert robot.speed == (0, 0)
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 0, summary
+    assert math.hypot(final.x - end.x, final.z - end.z) < 0.01
+    assert abs(math.degrees(final.phi - end.phi)) < 0.5
