@@ -4,6 +4,7 @@ or output a one-line error, exit 1, and nothing in the route folder changed."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 
@@ -124,3 +125,58 @@ def test_teach_over_a_route_with_overwrite_replaces_its_own_files(tmp_path, caps
     assert (out / "notes.txt").read_text() == "mine"
     assert not any(k.exists() for k in keys)  # a points route has no key images: none stale
     assert os.path.getsize(out / "route.json") > 0
+
+
+def _pose_xz(message):
+    return message.pose.position.x, message.pose.position.z
+
+
+def test_a_repeat_records_its_bag_and_rerun_file_in_the_route_frame(route, tmp_path, capsys):
+    """The follower's pose and the true pose, both in the taught start's frame: they agree to
+    centimetres, end at the last key's pose, and the map draws the taught path."""
+    from hbvs.route.folder import read_route
+
+    from ..bags import bag_types, read_bag
+    from ..record.test_rerun_log import read_recording, steps_of
+
+    bag, rrd = tmp_path / "bag", tmp_path / "run.rrd"
+    argv = ["repeat", str(route), "--no-figures", "--json", "--out", str(tmp_path / "run")]
+    assert main([*argv, "--bag", str(bag), "--rerun", str(rrd)]) == 0
+    steps = json.loads(capsys.readouterr().out)["iterations"]
+    types = bag_types(bag)
+    assert "/camera/image_raw" not in types  # points fidelity: no images
+    assert types["/cmd_vel"][1] == types["/hbvs/true_pose"][1] == steps
+    assert types["/hbvs/estimated_pose"][1] >= steps - 5  # localised within a few steps
+    messages = read_bag(bag)
+    truth = dict(messages["/hbvs/true_pose"])
+    estimated = dict(messages["/hbvs/estimated_pose"])
+    frames = {m.header.frame_id for m in [*truth.values(), *estimated.values()]}
+    assert frames == {"route_optical_frame"}
+    gaps = [math.dist(_pose_xz(estimated[t]), _pose_xz(truth[t])) for t in estimated]
+    assert sorted(gaps)[len(gaps) // 2] < 0.01 and max(gaps) < 0.05
+    last = read_route(route).keys[-1].pose
+    assert math.dist(_pose_xz(truth[max(truth)]), (last.x, last.z)) < 0.005
+    rec = read_recording(rrd)
+    strips = rec["map/route"]["static"]["LineStrips2D:strips"]
+    assert len(strips) == 1 and len(strips[0]) == len(read_route(route).path)
+    assert "map/wall" not in rec  # no wall at the target: a route has no one target
+    assert len(steps_of(rec, "map/true/path")) == steps
+    assert len(steps_of(rec, "map/estimated/pose")) == types["/hbvs/estimated_pose"][1]
+
+
+@pytest.mark.slow
+def test_an_image_teaching_records_every_frame_in_its_bag(tmp_path, capsys):
+    bag = tmp_path / "bag"
+    argv = ["teach", "--shape", "straight", "--no-figures", "--json", "--bag", str(bag)]
+    assert main([*argv, "--out", str(tmp_path / "route")]) == 0
+    steps = json.loads(capsys.readouterr().out)["iterations"]
+    from ..bags import bag_types, read_bag
+
+    types = bag_types(bag)
+    assert types["/camera/image_raw"] == ("sensor_msgs/msg/Image", steps)
+    messages = read_bag(bag)
+    truth, odometry = messages["/hbvs/true_pose"], messages["/hbvs/estimated_pose"]
+    assert len(truth) == len(odometry) == steps
+    # teaching in simulation: odometry and truth agree (no fault), step by step
+    pairs = zip(truth, odometry, strict=True)
+    assert max(math.dist(_pose_xz(a), _pose_xz(b)) for (_, a), (_, b) in pairs) < 1e-3

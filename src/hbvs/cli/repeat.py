@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from hbvs.cli.args import model_number, parse_start, path_arg
-from hbvs.cli.common import EXIT_NOT_REACHED, report_real_run
+from hbvs.cli.common import EXIT_NOT_REACHED, recorders, report_real_run
 from hbvs.cli.robot_args import robot_options, ros2_camera_options, ros2_options
 from hbvs.cli.teach import common_options, common_overrides
 from hbvs.config.sections import LoopConfig
@@ -109,6 +109,7 @@ def run(args: argparse.Namespace) -> int:
             progress=show,
             start_offset=offset,
             method=args.method,
+            observers=recorders(args),
         )
     if args.json:
         print(json.dumps(summary.as_dict(), indent=2))
@@ -183,6 +184,7 @@ def repeat_on_robot(
     from hbvs.robot.ros2_topics import is_ros2_spec
     from hbvs.route.folder import CAMERA_FILE
     from hbvs.route.follow import make_follower
+    from hbvs.route.frame import repeat_frame
     from hbvs.route.geometry import relative_pose
     from hbvs.route.progress import RouteProgress
     from hbvs.route.sensor import Frame, RouteSensor
@@ -216,7 +218,9 @@ def repeat_on_robot(
             claim_run_dir(plan.out, "repeat", plan.overwrite, **plan.reads)
         )
         drive, link = open_robot_safely(args, stack, ros2)
-        observers = [StatusLine()] if not args.json and sys.stderr.isatty() else []
+        observers = recorders(args)
+        if not args.json and sys.stderr.isatty():
+            observers.append(StatusLine())
         source = open_run_camera(args, stack, ros2, drive, link, ros2_source)
         frames = [0]
 
@@ -230,7 +234,7 @@ def repeat_on_robot(
 
         s_keys = [k.s_m for k in route.keys]
         sensor = RouteSensor(grab, registrar, views, progress, s_keys)
-        info = RunInfo(config, camera, None, simulated=False)
+        info = RunInfo(config, camera, None, simulated=False, frame=repeat_frame(route.path, None))
         run = Run(info, sensor, follower, drive, timing, run_dir.path, False, observers)
 
         def summarise(result: Any, wall_s: float) -> Any:

@@ -11,8 +11,15 @@ import json
 import sys
 from typing import Any
 
-from hbvs.cli.args import OVERWRITE_HELP, default, model_number, path_arg, positive
-from hbvs.cli.common import EXIT_NOT_REACHED
+from hbvs.cli.args import (
+    OVERWRITE_HELP,
+    default,
+    model_number,
+    path_arg,
+    positive,
+    rerun_option,
+)
+from hbvs.cli.common import EXIT_NOT_REACHED, recorders
 from hbvs.cli.robot_args import robot_options, ros2_camera_options
 from hbvs.config.model import SimConfig
 from hbvs.config.route import RouteConfig
@@ -99,6 +106,16 @@ def common_options(p: argparse.ArgumentParser, command: str) -> None:
         "--progress", action="store_true", help="show a progress bar (default: on a terminal)"
     )
     p.add_argument("--json", action="store_true", help="print summary.json instead of text")
+    p.add_argument(
+        "--bag",
+        type=path_arg,
+        metavar="DIR",
+        help="write the run as a ROS 2 bag (MCAP) in a new or empty folder, never replaced "
+        "(needs hbvs[bags]): the camera images, camera_info, /cmd_vel, the pose estimate "
+        "(the follower's; teaching: the odometry) and in simulation the true pose, both in "
+        "the route's frame (route_optical_frame: the taught start); hbvs replay reads it",
+    )
+    rerun_option(p)
 
 
 def put(o: dict[str, Any], path: str, value: Any) -> None:
@@ -140,7 +157,13 @@ def run(args: argparse.Namespace) -> int:
     plan = OutputPlan.of(args, [args.config]).check()
     show = args.progress or (sys.stderr.isatty() and not args.json)
     with claim_run_dir(plan.out, "teach", plan.overwrite, **plan.reads) as run_dir:
-        summary = teach(config, run_dir.path, figures=not args.no_figures, progress=show)
+        summary = teach(
+            config,
+            run_dir.path,
+            figures=not args.no_figures,
+            progress=show,
+            observers=recorders(args),
+        )
     if args.json:
         print(json.dumps(summary.as_dict(), indent=2))
     else:

@@ -9,7 +9,7 @@ from contextlib import ExitStack
 from dataclasses import replace
 from typing import Any
 
-from hbvs.cli.common import EXIT_NOT_REACHED
+from hbvs.cli.common import EXIT_NOT_REACHED, recorders
 from hbvs.cli.robot_args import ros2_options
 
 
@@ -47,6 +47,7 @@ def teach_on_robot(args: argparse.Namespace, config: Any) -> int:
     from hbvs.record.runfolder import claim_run_dir
     from hbvs.record.summary import RealOutcome, run_summary
     from hbvs.robot.ros2_topics import is_ros2_spec
+    from hbvs.route.frame import teach_frame
     from hbvs.route.sensor import ImageRegistrar
     from hbvs.route.teach import Teacher
     from hbvs.runtime.loop import LoopTiming
@@ -84,8 +85,10 @@ def teach_on_robot(args: argparse.Namespace, config: Any) -> int:
         driver = KeyboardDriver(keys.read, config.route.teach_speed_m_s, args.turn_rate)
         sensor = LiveFrames(source)
         print(HELP, file=sys.stderr)
-        info = RunInfo(config, camera, None, simulated=False)
-        run = Run(info, sensor, driver, drive, timing, run_dir.path, False, [teacher])
+        frame = teach_frame(lambda: teacher.odometry, None)
+        info = RunInfo(config, camera, None, simulated=False, frame=frame)
+        shown = [teacher, *recorders(args)]
+        run = Run(info, sensor, driver, drive, timing, run_dir.path, False, shown)
 
         def summarise(result: Any, wall_s: float) -> Any:
             summary = run_summary(

@@ -17,6 +17,11 @@ Foxglove, ``rosbags`` and ``hbvs replay``. Its topics, one message of each a ste
   estimate (``controller.wall_distance_estimate_m``); only steps with a pose estimate.
 - ``/hbvs/true_pose`` (same type and frame; simulation only): the true pose.
 
+A route run (``hbvs teach``, ``hbvs repeat``) names its own frame
+(:class:`~hbvs.runtime.step.MapFrame`, ``route_optical_frame``: optical axes at the taught
+start): both poses are written in it, the estimate being the one the follower (or, teaching,
+the odometry) keeps.
+
 Poses follow :mod:`hbvs.sources.bag_msgs` (position ``(x, 0, z)``, a rotation by ``-phi`` about
 the target's y axis). Stamps (header stamps and bag times alike): the step's time ``t`` from 0
 in a simulation (simulated time), the wall clock at the start plus ``t`` on a robot.
@@ -38,7 +43,7 @@ from hbvs.core.errors import ConfigError, InputError
 from hbvs.core.geometry import Pose
 from hbvs.record.outputs import output_folder
 from hbvs.robot.ros2_convert import info_fields
-from hbvs.runtime.step import RunInfo, Step
+from hbvs.runtime.step import MapFrame, RunInfo, Step
 from hbvs.sources import bag_msgs as msgs
 
 IMAGE_TOPIC = "/camera/image_raw"
@@ -128,15 +133,15 @@ def twist_message(v: float, w: float) -> Any:
     return types[msgs.TWIST](linear=vector(x=v, y=0.0, z=0.0), angular=vector(x=0.0, y=0.0, z=w))
 
 
-def pose_message(pose: Pose, ns: int) -> Any:
-    """A ``geometry_msgs/PoseStamped`` of a planar pose in :data:`TARGET_FRAME`."""
+def pose_message(pose: Pose, ns: int, frame: str = TARGET_FRAME) -> Any:
+    """A ``geometry_msgs/PoseStamped`` of a planar pose in ``frame`` (optical axes)."""
     types = msgs.typestore().types
     qx, qy, qz, qw = msgs.heading_quaternion(pose.phi)
     body = types["geometry_msgs/msg/Pose"](
         position=types["geometry_msgs/msg/Point"](x=pose.x, y=0.0, z=pose.z),
         orientation=types["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
     )
-    return types[msgs.POSE_STAMPED](header=msgs.header(ns, TARGET_FRAME), pose=body)
+    return types[msgs.POSE_STAMPED](header=msgs.header(ns, frame), pose=body)
 
 
 class BagWriter:
@@ -161,6 +166,7 @@ class BagWriter:
         self._camera: Camera | None = None
         self._offset_ns = 0
         self._d_hat = 1.0
+        self._frame: MapFrame | None = None
 
     def _fail(self, exc: BaseException) -> InputError:
         detail = getattr(exc, "strerror", None) or msgs.one_line(exc)
@@ -173,6 +179,7 @@ class BagWriter:
         from hbvs import __version__
 
         self._camera = run.camera
+        self._frame = run.frame
         self._d_hat = run.config.controller.wall_distance_estimate_m
         self._offset_ns = 0 if run.simulated else time.time_ns()
         if self.path.is_dir() and not any(self.path.iterdir()):
@@ -211,23 +218,30 @@ class BagWriter:
         self.counts[topic] += 1
 
     def step(self, step: Step) -> None:
-        """Write the step's messages: its image (where the front end worked on one), the
+        """Write the step's messages: its image (where the step has one), the
         camera_info, the command sent (``/cmd_vel``), the estimated and (simulation) true poses.
         """
         if self._writer is None:
             return
         ns = self._offset_ns + max(0, round(step.t * 1e9))
-        if step.image is not None and step.estimate is not None:
+        if step.image is not None:
             self._write(IMAGE_TOPIC, msgs.IMAGE, image_message(step.image, ns), ns)
         assert self._camera is not None
         self._write(INFO_TOPIC, msgs.CAMERA_INFO, info_message(self._camera, ns), ns)
         self._write(CMD_VEL_TOPIC, msgs.TWIST, twist_message(*step.sent), ns)
-        scaled = step.measurement.pose_scaled
-        if step.measurement.valid and scaled is not None:
-            estimate = scaled.in_metres(self._d_hat)
-            self._write(ESTIMATED_POSE_TOPIC, msgs.POSE_STAMPED, pose_message(estimate, ns), ns)
-        if step.truth is not None:
-            self._write(TRUE_POSE_TOPIC, msgs.POSE_STAMPED, pose_message(step.truth, ns), ns)
+        frame, estimate, truth = TARGET_FRAME, None, step.truth
+        if self._frame is not None:  # a route run: the controller's pose in the route's frame
+            frame, estimate = self._frame.name, self._frame.estimate(step)
+            truth = None if truth is None else self._frame.truth(truth)
+        else:
+            scaled = step.measurement.pose_scaled
+            if step.measurement.valid and scaled is not None:
+                estimate = scaled.in_metres(self._d_hat)
+        if estimate is not None:
+            message = pose_message(estimate, ns, frame)
+            self._write(ESTIMATED_POSE_TOPIC, msgs.POSE_STAMPED, message, ns)
+        if truth is not None:
+            self._write(TRUE_POSE_TOPIC, msgs.POSE_STAMPED, pose_message(truth, ns, frame), ns)
 
     def close(self) -> None:
         """Finish the bag (its index and metadata.yaml); a second close does nothing."""

@@ -25,6 +25,7 @@ entity                 what                                                     
 ``map/estimated/...``  the estimated path and pose (scaled by ``d_hat``)            each valid
 ``map/wall``,          the wall (simulation: the true one; a robot: at ``d_hat``)   once
 ``map/target``         and the target pose at the origin
+``map/route``          a route run instead: the taught path, in the route's frame     once
 ``h13/measured``,      ``h13`` (pixels) and its reference (the seed law's           each valid
 ``h13/reference``      ``h13_ref``)
 ``h33/measured``,      ``h33`` and its reference (``h33_ref``)                      each valid
@@ -34,6 +35,10 @@ entity                 what                                                     
 ``status``             the controller's status, message, phase and search mode      on change
 ``run/config``         the resolved configuration (TOML)                            once
 =====================  ===========================================================  =========
+
+A route run (:class:`~hbvs.runtime.step.MapFrame`) draws its map in the route's frame: the
+taught path for the wall, the follower's estimate (teaching: the odometry) for the estimated
+pose, the true pose moved into that frame.
 
 Points in ``map`` are ``(x, -z)``: Rerun's 2-D views draw y downwards, so the target's forward
 axis points up the screen. A path is one polyline of at most :data:`MAX_PATH_POINTS` points:
@@ -252,6 +257,16 @@ class RerunRecorder:
 
     def _log_map_statics(self, run: RunInfo) -> None:
         rr, rec, cfg = self._rr, self._rec, run.config
+        if run.frame is not None:
+            strips = [[screen(x, z) for x, z in line] for line in run.frame.lines]
+            if strips:
+                thick = rr.Radius.ui_points(2.0)
+                rec.log(
+                    "map/route",
+                    rr.LineStrips2D(strips, colors=COLOURS["wall"], radii=thick),
+                    static=True,
+                )
+            return
         scene = cfg.scene
         d = scene.wall_distance_m if run.simulated else cfg.controller.wall_distance_estimate_m
         ends = [screen(x, z) for x, z in wall_ends(d, scene.wall_tilt_deg, scene.wall_width_m)]
@@ -344,12 +359,19 @@ class RerunRecorder:
         """The true and the estimated path so far, and the poses now."""
         assert self._info is not None
         poses: list[tuple[str, Trail, Pose]] = []
+        frame = self._info.frame
         if view.truth is not None:
-            poses.append(("true", self._true, view.truth))
-        ps = view.measurement.pose_scaled if view.measurement.valid else None
-        if ps is not None and all(map(finite, (ps.x_over_d, ps.z_over_d, ps.phi))):
-            d_hat = self._info.config.controller.wall_distance_estimate_m
-            poses.append(("estimated", self._estimated, ps.in_metres(d_hat)))
+            truth = view.truth if frame is None else frame.truth(view.truth)
+            poses.append(("true", self._true, truth))
+        if frame is not None:
+            estimate = frame.estimate(view)
+            if estimate is not None and all(map(finite, (estimate.x, estimate.z, estimate.phi))):
+                poses.append(("estimated", self._estimated, estimate))
+        else:
+            ps = view.measurement.pose_scaled if view.measurement.valid else None
+            if ps is not None and all(map(finite, (ps.x_over_d, ps.z_over_d, ps.phi))):
+                d_hat = self._info.config.controller.wall_distance_estimate_m
+                poses.append(("estimated", self._estimated, ps.in_metres(d_hat)))
         rr, rec = self._rr, self._rec
         for name, trail, pose in poses:
             here = screen(pose.x, pose.z)

@@ -339,6 +339,12 @@ class RouteFollower:
             d = self.d_home_m
             m = replace(m, pose_scaled=ScaledPose(rel.x / d, rel.z / d, rel.phi))
             st.pose = seen
+            st.telemetry = {
+                **st.telemetry,
+                "x_route_m": seen.x,
+                "z_route_m": seen.z,
+                "phi_route_deg": math.degrees(seen.phi),
+            }
         elif m.valid:
             m = replace(m, valid=False, reason=m.reason or "too few inliers on the last key")
         command = self.homing.update(m)

@@ -166,6 +166,13 @@ class Teacher:
         self.t_end = 0.0
         self.route: Route | None = None
 
+    @property
+    def odometry(self) -> Pose | None:
+        """The odometry at the last step seen, the pose of its frame in the route's frame
+        (metres, radians; unwrapped heading); ``None`` before the first step.
+        """
+        return Pose(*self.path[-1]) if self.path else None
+
     def start(self, run: RunInfo) -> None:
         """The run begins: the keys' folder is made."""
         (self.folder / KEYS_DIR).mkdir(parents=True, exist_ok=True)

@@ -11,7 +11,7 @@ camera image and the front end's estimate behind it; any other sensor only measu
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
@@ -112,6 +112,37 @@ class Step:
 
 
 @dataclass(frozen=True)
+class MapFrame:
+    """The frame a run's poses are recorded in, when it is not the target's.
+
+    A homing run's poses are the target's: the camera frame at the goal, in which the scaled
+    pose measured at each step is a pose once multiplied by the wall-distance estimate. A route
+    run measures against a new key every few steps; its poses are the route's (the taught
+    odometry's frame), where the controller keeps its own estimate. Recorders (bags, Rerun) draw
+    and write poses in this frame when a run names one.
+
+    Attributes
+    ----------
+    name : str
+        The frame's id (a bag's ``frame_id``), e.g. ``"route"``.
+    estimate : callable
+        ``estimate(step) -> Pose | None``: the controller's pose estimate at the step, in this
+        frame (metres, radians), or ``None`` when it has none.
+    truth : callable
+        ``truth(pose) -> Pose``: a true pose (``Step.truth``, the simulator's frame) in this
+        frame.
+    lines : tuple of numpy.ndarray
+        Polylines to draw on a map in this frame, each ``(N, 2)`` of ``x, z`` in metres (a
+        route's taught path).
+    """
+
+    name: str
+    estimate: Callable[[Step], Pose | None]
+    truth: Callable[[Pose], Pose]
+    lines: tuple[np.ndarray, ...] = ()
+
+
+@dataclass(frozen=True)
 class RunInfo:
     """What a run is, for its observers.
 
@@ -125,12 +156,15 @@ class RunInfo:
         The image taken at the goal (``None`` in the model and points fidelities).
     simulated : bool
         Whether the run is a simulation (``Step.truth`` is then the true pose).
+    frame : MapFrame or None
+        The frame of the run's poses when it is not the target's (a route run's).
     """
 
     config: SimConfig
     camera: Camera
     target_image: np.ndarray | None
     simulated: bool
+    frame: MapFrame | None = None
 
 
 class StepObserver(Protocol):

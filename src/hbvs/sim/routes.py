@@ -28,6 +28,7 @@ from hbvs.record.summary import RunSummary, SimOutcome, run_summary
 from hbvs.route.baselines import BASELINES, TaughtReplay
 from hbvs.route.folder import Route, read_route
 from hbvs.route.follow import make_follower
+from hbvs.route.frame import repeat_frame, teach_frame
 from hbvs.route.geometry import compose, relative_pose, track
 from hbvs.route.progress import RouteProgress
 from hbvs.route.sensor import Frame, Registrar, RouteSensor
@@ -92,7 +93,8 @@ def teach(
     if progress:
         shown.append(ProgressBar(f"teach {config.route.shape} ({config.fidelity})"))
     shown.extend(observers)
-    info = RunInfo(config, camera, None, simulated=True)
+    frame = teach_frame(lambda: teacher.odometry, path.pose(0))
+    info = RunInfo(config, camera, None, simulated=True, frame=frame)
     run = Run(
         info, FrameSensor(grabber(config, world, rng)), driver, drive, timing, out_dir, False, shown
     )
@@ -267,7 +269,8 @@ def repeat(
         shown.append(ProgressBar(f"repeat ({config.fidelity})"))
     shown.extend(observers)
     timing = route_timing(config, 2.0 * route.teach_time_s + SLACK_S)
-    info = RunInfo(config, camera, None, simulated=True)
+    frame = repeat_frame(route.path, Pose(*route.path_truth[0]))
+    info = RunInfo(config, camera, None, simulated=True, frame=frame)
     run = Run(info, sensor, follower, drive, timing, out_dir, False, shown)
 
     def finish(result: RunResult, wall_s: float) -> RunSummary:
