@@ -217,3 +217,33 @@ def test_the_ros_environment_is_separate_from_hbvs(ros_python):
     )
     assert res.returncode == 0, res.stderr
     assert Path(res.stdout.strip()) != Path(sys.prefix)
+
+
+def test_hbvs_repeats_a_route_on_a_ros2_robot_and_ends_stopped_at_its_last_key(
+    ros_python, tmp_path
+):
+    """An L route taught in simulation, repeated by a ROS 2 robot in the arena: its camera's
+    frames and camera_info over DDS, Twist commands back; the robot ends at the last key."""
+    from hbvs.cli import main
+    from hbvs.core.geometry import Pose
+    from hbvs.route.folder import read_route
+    from hbvs.route.geometry import relative_pose
+
+    route = tmp_path / "route"
+    assert main(["teach", "--shape", "l", "--no-figures", "--out", str(route)]) == 0
+    taught = read_route(route)
+    x, z, phi = taught.path_truth[0]
+    node = ["--start", f"{x},{z},{math.degrees(phi)}", "--scene", "arena", "--encoding", "mono8"]
+    node += LOCKSTEP
+    hbvs = ["repeat", str(route), "--robot", "ros2", "--camera", "ros2", "--rate", "5"]
+    hbvs += ["--json", "--out", str(tmp_path / "run")]
+    out = closed_loop(ros_python, tmp_path / "loop", node, hbvs)
+    assert out["code"] == 0, out["stderr"]
+    summary = json.loads(out["stdout"])
+    assert summary["stop_reason"] == "converged" and summary["key_switches"] >= 8
+    final = relative_pose(taught.keys[-1].truth, Pose(*out["node"]["final"]))
+    assert math.hypot(final.x, final.z) <= 0.01, final
+    assert abs(math.degrees(final.phi)) <= 0.5, final
+    commands = out["node"]["commands"]
+    assert commands[-1][1:] == [0.0, 0.0]  # the last command stopped it
+    assert "warning" not in out["stderr"]  # the route's calibration is camera_info's

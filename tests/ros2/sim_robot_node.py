@@ -1,12 +1,12 @@
 """A simulated ROS 2 robot with a camera, for the closed-loop tests (runs in the ROS 2 venv).
 
-A unicycle at a start pose in front of the default scene's wall; it drives at the last command
-received on the command topic (``Twist`` or ``TwistStamped``), and stops when none arrived for
-``--cmd-timeout`` seconds, as robot drivers do. It publishes the camera's view from its pose as
-``Image`` (any encoding hbvs reads) or ``CompressedImage`` (JPEG, PNG), with ``CameraInfo``
-under the same stamp. On SIGTERM or SIGINT it writes what it saw to ``--out`` (JSON): the final
-pose, every command received (with its ``time.monotonic()``, the clock every process on the
-machine shares), the frames published, when the camera died.
+A unicycle at a start pose in front of the default scene's wall (or in the route arena); it
+drives at the last command received on the command topic (``Twist`` or ``TwistStamped``), and
+stops when none arrived for ``--cmd-timeout`` seconds, as robot drivers do. It publishes the
+camera's view from its pose as ``Image`` (any encoding hbvs reads) or ``CompressedImage`` (JPEG,
+PNG), with ``CameraInfo`` under the same stamp. On SIGTERM or SIGINT it writes what it saw to
+``--out`` (JSON): the final pose, every command received (with its ``time.monotonic()``, the
+clock every process on the machine shares), the frames published, when the camera died.
 
 With ``--lockstep DT`` the robot is synchronous instead, so that a loaded machine cannot spoil
 the loop: each command moves it for exactly DT seconds and is followed by a frame of the new
@@ -41,6 +41,7 @@ from hbvs.config import resolve_config
 from hbvs.core.geometry import Pose
 from hbvs.robot.ros2_convert import array_to_image_fields, info_fields
 from hbvs.robot.unicycle import integrate_unicycle
+from hbvs.sim.arena import arena_scene
 from hbvs.sim.build import build_camera, build_scene
 from hbvs.sim.render import Renderer, SensorEffects
 
@@ -64,6 +65,12 @@ def parse() -> argparse.Namespace:
     )
     p.add_argument("--best-effort", action="store_true", help="publish images best effort")
     p.add_argument("--lockstep", type=float, default=None, metavar="DT", help="synchronous")
+    p.add_argument(
+        "--scene",
+        choices=["wall", "arena"],
+        default="wall",
+        help="the default scene's wall, or the route arena (start in its frame)",
+    )
     p.add_argument("--ready", type=Path, required=True, help="written at the first frame")
     p.add_argument("--driving", type=Path, help="written at the first non-zero command")
     p.add_argument("--out", type=Path, required=True)
@@ -77,8 +84,9 @@ class SimRobot:
         self.args = args
         cfg = resolve_config()
         self.camera = build_camera(cfg)
+        scene = arena_scene(cfg.route.arena) if args.scene == "arena" else build_scene(cfg).scene
         self.renderer = Renderer(
-            build_scene(cfg).scene,
+            scene,
             self.camera,
             SensorEffects(noise_std=2.0),
             np.random.default_rng(7),
