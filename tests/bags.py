@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import cv2
@@ -108,3 +109,36 @@ def bag_types(path: Path) -> dict[str, tuple[str, int]]:
 
     with AnyReader([Path(path)]) as reader:
         return {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
+
+
+def odometry_msg(ns: int, x: float, y: float, yaw: float) -> object:
+    """A ``nav_msgs/Odometry`` at ``x, y`` (m), heading ``yaw`` (rad), ROS axes, no twist."""
+    types = msgs.typestore().types
+    point = types["geometry_msgs/msg/Point"](x=x, y=y, z=0.0)
+    quat = types["geometry_msgs/msg/Quaternion"](
+        x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2)
+    )
+    pose = types["geometry_msgs/msg/PoseWithCovariance"](
+        pose=types["geometry_msgs/msg/Pose"](position=point, orientation=quat),
+        covariance=np.zeros(36),
+    )
+    vec = types["geometry_msgs/msg/Vector3"]
+    twist = types["geometry_msgs/msg/TwistWithCovariance"](
+        twist=types["geometry_msgs/msg/Twist"](
+            linear=vec(x=0.0, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=0.0)
+        ),
+        covariance=np.zeros(36),
+    )
+    return types["nav_msgs/msg/Odometry"](
+        header=msgs.header(ns, "odom"), child_frame_id="base_link", pose=pose, twist=twist
+    )
+
+
+def twist_stamped_msg(ns: int, v: float, w: float) -> object:
+    """A ``geometry_msgs/TwistStamped`` of ``v`` (m/s) and ``w`` (rad/s)."""
+    types = msgs.typestore().types
+    vec = types["geometry_msgs/msg/Vector3"]
+    twist = types["geometry_msgs/msg/Twist"](
+        linear=vec(x=v, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=w)
+    )
+    return types["geometry_msgs/msg/TwistStamped"](header=msgs.header(ns, "base_link"), twist=twist)

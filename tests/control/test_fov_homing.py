@@ -74,6 +74,29 @@ def test_arriving_it_stands_still_then_a_large_lateral_error_makes_it_reverse():
     assert cmd.v < 0
 
 
+def test_settled_past_the_target_it_reverses_behind_it_instead_of_approaching_forward():
+    """An approach only drives forward: 3 cm past the target's depth (a robot that arrived
+    moving, as a route's homing does), the endgame backs up behind the target first."""
+    c = FovHomingController(FovHomingParams(), HFOV)
+    c.update(_m(0.0, 0.03, 0.0))
+    cmd = _settle(c, 0.0, 0.03, 0.0)
+    assert c.phase is Phase.REVERSE and c.reversals == 1 and cmd.v < 0
+    for z in (0.03, 0.0, -0.03):  # it keeps backing up, past the target and behind it
+        assert c.update(_m(0.0, z, 0.0, c.t_next)).v < 0
+        c.t_next += 0.1
+
+
+@pytest.mark.parametrize("start", [(0.0, 0.03, 0.0), (0.0, 0.10, -5.0), (0.02, 0.05, 5.0)])
+def test_homes_from_past_the_target(tmp_path, start):
+    x, z, phi = start
+    cfg = resolve_config(
+        overrides={"fidelity": "points", "start": {"x_m": x, "z_m": z, "phi_deg": phi}}
+    )
+    s = simulate(cfg, tmp_path, figures=False)
+    assert s["stop_reason"] == "converged" and s["reversals"] >= 1
+    assert s["final_error"]["position_m"] <= 0.001 and s["final_error"]["heading_deg"] <= 0.15
+
+
 def test_a_small_lateral_error_is_shifted_away_heading_first():
     c = FovHomingController(FovHomingParams(), HFOV)
     c.update(_m(0.0, -0.3, 0.0))

@@ -21,6 +21,7 @@ from hbvs.cli.args import (
 )
 from hbvs.cli.common import EXIT_NOT_REACHED, recorders
 from hbvs.cli.robot_args import robot_options, ros2_camera_options
+from hbvs.cli.teach_recorded import recording_options
 from hbvs.config.model import SimConfig
 from hbvs.config.route import RouteConfig
 from hbvs.config.sections import LoopConfig
@@ -34,12 +35,13 @@ def add_parser(sub: Any) -> None:
     tc = sub.add_parser(
         "teach",
         help="teach a route: drive it once and keep key images, odometry and planes",
-        description="Teach a route in simulation: drive one of the shipped shapes in the "
-        "arena (four textured walls and a floor) and write a route folder: key images, the "
-        "odometry between them, the planes they see, the homography between consecutive keys, "
-        "the calibration and the configuration; its log holds the true pose (x_m, z_m, "
-        "phi_deg, arena frame). hbvs repeat follows it. Exit status 0: taught; 3: the drive "
-        "ended early.",
+        description="Teach a route and write its folder: key images, the odometry between "
+        "them, the planes they see, the homography between consecutive keys, the calibration "
+        "and the configuration; hbvs repeat follows it. Three ways: in simulation (default), "
+        "drive one of the shipped shapes in the arena (four textured walls and a floor), its "
+        "log holding the true pose (x_m, z_m, phi_deg, arena frame); on a robot (--robot, "
+        "--camera), driven by hand from this terminal; from a recording (--from), a ROS 2 bag "
+        "or a folder of frames. Exit status 0: taught; 3: the drive ended early.",
     )
     tc.add_argument(
         "--shape",
@@ -84,6 +86,7 @@ def add_parser(sub: Any) -> None:
         help="the longest drive (default 600)",
     )
     ros2_camera_options(robot)
+    recording_options(tc)
     tc.set_defaults(func=run, usage_error=tc.error)
 
 
@@ -148,6 +151,18 @@ def run(args: argparse.Namespace) -> int:
     put(o, "route.shape", args.shape)
     put(o, "route.teach_speed_m_s", args.speed)
     config = resolve_config(args.config, o)
+    if args.recording is not None:
+        from hbvs.cli.teach_recorded import teach_from_recording
+
+        for given, flag in (
+            (args.robot, "--robot"),
+            (args.camera, "--camera"),
+            (args.shape, "--shape"),
+            (args.speed, "--speed"),
+        ):
+            if given is not None:
+                args.usage_error(f"--from teaches from a recording: leave out {flag}")
+        return teach_from_recording(args, config)
     if args.robot is not None:
         from hbvs.cli.teach_robot import teach_on_robot
 

@@ -268,7 +268,8 @@ class FovHomingController:
             back = self._back
             look = max(lmin, p.lookahead_ratio * max(abs(z), back))
             phi_d = -math.atan2(x, look)
-            v = -min(self._v_max, self._k_v * (back - abs(z)) + 0.2 * self._v_max)
+            # back to z = -back: from behind the target (z < 0) or from past it (z > 0)
+            v = -min(self._v_max, self._k_v * (back + z) + 0.2 * self._v_max)
         else:
             look = max(lmin, p.lookahead_ratio * abs(z))
             # on the axis (within the tolerance) the last stretch is driven straight: steering on

@@ -189,9 +189,18 @@ class RouteFollower:
         return project_on_path(self.xz, self.s_path, (pose.x, pose.z), lo, hi)
 
     def _key_ahead(self, s: float) -> int:
-        keys, margin = self.route.keys, self.params.switch_margin_m
+        """The key ahead at ``s``: the first not passed by ``switch_margin_m``. Keys within
+        the margin of the route's end (a turn on the spot there) cannot be passed: within the
+        homing distance of the end the last key is the one ahead.
+        """
+        keys, p = self.route.keys, self.params
+        s_end = self.s_path[-1]
+        at_end = s_end - s <= p.homing_distance_m
         j = self.progress.ahead
-        while j < len(keys) - 1 and s >= keys[j].s_m + margin:
+        while j < len(keys) - 1 and (
+            s >= keys[j].s_m + p.switch_margin_m
+            or (at_end and keys[j].s_m >= s_end - p.switch_margin_m)
+        ):
             j += 1
         return j
 
@@ -258,9 +267,7 @@ class RouteFollower:
             "s_m": s,
             "cross_m": cross,
             "heading_error_deg": math.degrees(heading_error),
-            "x_route_m": pose.x,
-            "z_route_m": pose.z,
-            "phi_route_deg": math.degrees(pose.phi),
+            **_pose_telemetry(pose),
             "vision": 1.0 if seen is not None else 0.0,
         }
         if progress.ahead == last and self.s_path[-1] - s <= p.homing_distance_m:
@@ -339,12 +346,7 @@ class RouteFollower:
             d = self.d_home_m
             m = replace(m, pose_scaled=ScaledPose(rel.x / d, rel.z / d, rel.phi))
             st.pose = seen
-            st.telemetry = {
-                **st.telemetry,
-                "x_route_m": seen.x,
-                "z_route_m": seen.z,
-                "phi_route_deg": math.degrees(seen.phi),
-            }
+            st.telemetry = {**st.telemetry, **_pose_telemetry(seen)}
         elif m.valid:
             m = replace(m, valid=False, reason=m.reason or "too few inliers on the last key")
         command = self.homing.update(m)
@@ -365,6 +367,11 @@ class RouteFollower:
             "phase": self.progress.phase.value,
             **self.homing.summary_state(),
         }
+
+
+def _pose_telemetry(pose: Pose) -> dict[str, float]:
+    """The follower's pose in its telemetry (``x_route_m``, ``z_route_m``, ``phi_route_deg``)."""
+    return {"x_route_m": pose.x, "z_route_m": pose.z, "phi_route_deg": math.degrees(pose.phi)}
 
 
 def make_follower(

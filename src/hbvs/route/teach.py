@@ -179,6 +179,24 @@ class Teacher:
 
     def step(self, step: Step) -> None:
         """One step: register, take a key if one is due, carry the odometry on."""
+        self.see(step)
+
+    def see(self, step: Step, odometry: Pose | None = None) -> None:
+        """One frame: register it, take a key if one is due.
+
+        Parameters
+        ----------
+        step : Step
+            The frame's step (its time, image, carried-out command, truth).
+        odometry : Pose, optional
+            The frame's pose in the route's frame, when a recording's odometry knows it
+            (metres, radians, heading unwrapped along the drive). Without it the pose is carried
+            on from the previous step by its carried-out command over ``period_s``.
+        """
+        if odometry is not None:
+            if self.path:
+                self._s += math.hypot(odometry.x - self._odometry.x, odometry.z - self._odometry.z)
+            self._odometry = odometry
         frame = _Frame(step, self._odometry, self._s, None)
         if step.truth is not None:
             self.truth.append((step.truth.x, step.truth.z, step.truth.phi))
@@ -190,7 +208,7 @@ class Teacher:
             self._consider(frame)
         self._last = frame
         v, w = step.applied
-        if math.isfinite(v) and math.isfinite(w):
+        if odometry is None and math.isfinite(v) and math.isfinite(w):
             moved = integrate_unicycle(self._odometry, v, w, self.period_s)
             self._s += math.hypot(moved.x - self._odometry.x, moved.z - self._odometry.z)
             # unwrapped heading along the path

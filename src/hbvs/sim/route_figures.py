@@ -31,14 +31,15 @@ def logged_path(log_path: Path) -> np.ndarray | None:
 
 def route_figure(
     path: Path,
-    arena: ArenaConfig,
+    arena: ArenaConfig | None,
     taught: np.ndarray,
     keys: np.ndarray,
     runs: Sequence[tuple[str, np.ndarray, str, str | None]],
     title: str,
 ) -> Path:
-    """Draw the arena, the taught path and its keys, and each run ``(label, xz, style,
-    colour)`` from above, beside each run's cross-track error along the taught path.
+    """Draw the arena (unless ``None``: a route taught off the simulator), the taught path and
+    its keys, and each run ``(label, xz, style, colour)`` from above, beside each run's
+    cross-track error along the taught path.
     """
     import matplotlib
 
@@ -46,8 +47,9 @@ def route_figure(
     import matplotlib.pyplot as plt
 
     fig, (top, along) = plt.subplots(1, 2, figsize=(12, 5))
-    W, F, B = arena.half_width_m, arena.front_m, arena.back_m
-    top.plot([-W, W, W, -W, -W], [F, F, -B, -B, F], color="0.3", lw=3, label="walls")
+    if arena is not None:
+        W, F, B = arena.half_width_m, arena.front_m, arena.back_m
+        top.plot([-W, W, W, -W, -W], [F, F, -B, -B, F], color="0.3", lw=3, label="walls")
     top.plot(taught[:, 0], taught[:, 1], color="black", lw=4, alpha=0.25, label="taught")
     top.plot(keys[:, 0], keys[:, 1], "k.", ms=7, label="keys")
     for label, xz, style, colour in runs:
@@ -55,7 +57,7 @@ def route_figure(
         s, cross = track(taught, xz)
         along.plot(s, cross * 1000, style, color=colour, lw=1.2, label=label)
     top.set_aspect("equal")
-    top.set_xlabel("x (m, arena frame)")
+    top.set_xlabel("x (m, arena frame)" if arena is not None else "x (m, route frame)")
     top.set_ylabel("z (m)")
     top.set_title(title)
     top.legend(fontsize=6, loc="best")

@@ -244,6 +244,11 @@ class BagSource(Closing):
             return (ns - self._t0) / 1e9, image
         raise SourceEnded(f"end of the bag's frames ({self._index} on {self.topic} in {self.path})")
 
+    @property
+    def first_stamp_ns(self) -> int | None:
+        """The first frame's stamp (nanoseconds; :meth:`read`'s times count from it), once read."""
+        return self._t0
+
     def close(self) -> None:
         """Close the bag."""
         reader, self._reader = getattr(self, "_reader", None), None

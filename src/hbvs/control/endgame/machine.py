@@ -39,9 +39,10 @@ class Outcome(StrEnum):
     DONE = "done"
     """At the noise limit (or out of corrections): stop."""
     APPROACH = "approach"
-    """Too far from the target's depth for a creep: approach again."""
+    """Too far short of the target's depth for a creep: approach again."""
     REVERSE = "reverse"
-    """A lateral error too large for a shift: reverse ``back_m`` and approach again."""
+    """A lateral error too large for a shift, or past the target's depth by more than a creep:
+    reverse ``back_m`` behind the target and approach again."""
 
 
 @dataclass(frozen=True)
@@ -242,6 +243,9 @@ class Endgame:
             return Step(0.0, 0.0, Move.SETTLE, Outcome.REVERSE, back_m=back)
         if abs(sz) > eg.creep_max_m:
             self.active = False
+            if sz > 0.0:  # past the target's depth: an approach only drives forward
+                back = reverse_distance(sx, eg)
+                return Step(0.0, 0.0, Move.SETTLE, Outcome.REVERSE, back_m=back)
             return Step(0.0, 0.0, Move.SETTLE, Outcome.APPROACH)
         if choice is Verdict.LATERAL:
             # a shift ends on a drive that sets the depth afresh: a creep after it starts over
