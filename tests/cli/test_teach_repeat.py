@@ -180,3 +180,23 @@ def test_an_image_teaching_records_every_frame_in_its_bag(tmp_path, capsys):
     # teaching in simulation: odometry and truth agree (no fault), step by step
     pairs = zip(truth, odometry, strict=True)
     assert max(math.dist(_pose_xz(a), _pose_xz(b)) for (_, a), (_, b) in pairs) < 1e-3
+
+
+def test_a_fault_deletes_keys_from_a_copy_and_moves_the_start(route, tmp_path, capsys):
+    before = _files(route)
+    out = tmp_path / "run"
+    argv = ["repeat", str(route), "--fault", "missing3", "--no-figures", "--json"]
+    assert main([*argv, "--out", str(out)]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["keys"] == 7 and s["route"] == str(out / "route-missing3")
+    assert json.loads((out / "route-missing3" / "route.json").read_text())["deleted_keys"]
+    assert _files(route) == before  # the taught route as it was
+    out = tmp_path / "off"
+    argv = ["repeat", str(route), "--fault", "start_off", "--no-figures", "--json"]
+    assert main([*argv, "--out", str(out)]) == 0
+    s = json.loads(capsys.readouterr().out)
+    taught = json.loads((route / "route.json").read_text())["path_truth"]
+    assert s["start"]["x_m"] == pytest.approx(taught["x_m"][0] + 0.2) and s["reached_target"]
+    with pytest.raises(SystemExit) as exited:
+        main(["repeat", str(route), "--fault", "kidnap", "--robot", "dry-run", "--camera", "0"])
+    assert exited.value.code == 2 and "--fault is for simulation" in capsys.readouterr().err

@@ -19,6 +19,7 @@ from hbvs.cli.common import EXIT_NOT_REACHED, recorders, report_real_run
 from hbvs.cli.robot_args import robot_options, ros2_camera_options, ros2_options
 from hbvs.cli.teach import common_options, common_overrides
 from hbvs.config.sections import LoopConfig
+from hbvs.sim.route_faults import ROUTE_FAULTS
 
 
 def add_parser(sub: Any) -> None:
@@ -45,6 +46,15 @@ def add_parser(sub: Any) -> None:
         type=parse_start,
         metavar="X,Z,PHI_DEG",
         help="start this far from the taught start, in its frame (m right, m ahead, deg left)",
+    )
+    rp.add_argument(
+        "--fault",
+        choices=list(ROUTE_FAULTS),
+        default="none",
+        help="simulation: what changed since the teaching (see docs/routes.md): brighter, "
+        "darker (exposure and tone curve), lamp (an uneven light), occluder, kidnap, odometry "
+        "(10%% scale error and drift), missing1, missing3 (keys deleted, from a copy of the "
+        "route in the run folder), start_off (0.2 m to the right)",
     )
     rp.add_argument(
         "--method",
@@ -79,28 +89,33 @@ def run(args: argparse.Namespace) -> int:
     """``hbvs repeat``."""
     from hbvs.config import resolve_config
     from hbvs.core.geometry import Pose
+    from hbvs.core.tomlio import deep_merge
     from hbvs.record.plan import OutputPlan
     from hbvs.record.runfolder import claim_run_dir
     from hbvs.route.folder import read_route
-    from hbvs.sim.routes import NO_OFFSET, repeat
+    from hbvs.sim.route_faults import without_keys
+    from hbvs.sim.routes import repeat
 
     route_dir = Path(args.route)
     read_route(route_dir, images=False)  # a clear line for a missing or damaged route, first
     config_file = args.config
     if config_file is None and (route_dir / "config.toml").is_file():
         config_file = route_dir / "config.toml"
-    config = resolve_config(config_file, common_overrides(args))
+    overrides, fault_offset, deleted = ROUTE_FAULTS[args.fault]
+    config = resolve_config(config_file, deep_merge(common_overrides(args), overrides))
     if args.robot is not None:
+        if args.fault != "none":
+            args.usage_error("--fault is for simulation: a robot meets its own")
         return repeat_on_robot(args, config, route_dir, config_file)
     if args.camera is not None:
         args.usage_error("--camera repeats on a robot: name it with --robot")
     plan = OutputPlan.of(args, [config_file], [route_dir]).check()
-    offset = NO_OFFSET
-    if args.start_offset is not None:
-        o = args.start_offset
-        offset = Pose(o["x_m"], o["z_m"], math.radians(o["phi_deg"]))
+    o = args.start_offset or dict(zip(("x_m", "z_m", "phi_deg"), fault_offset, strict=True))
+    offset = Pose(o["x_m"], o["z_m"], math.radians(o["phi_deg"]))
     show = args.progress or (sys.stderr.isatty() and not args.json)
     with claim_run_dir(plan.out, "repeat", plan.overwrite, **plan.reads) as run_dir:
+        if deleted:  # the keys are deleted from a copy: the route folder stays as it was
+            route_dir = without_keys(route_dir, run_dir.path / f"route-{args.fault}", deleted)
         summary = repeat(
             config,
             route_dir,

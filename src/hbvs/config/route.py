@@ -33,6 +33,25 @@ class ArenaConfig(Params):
     points_per_m2: float = Field(
         400.0, gt=1, le=100_000, description="points fidelity: wall points per square metre"
     )
+    posters_per_wall: int = Field(
+        0, ge=0, le=8, description="posters pasted on each wall, at seeded places (image fidelity)"
+    )
+    poster_width_m: float = Field(
+        0.3, gt=0.02, le=10, description="a poster's width (its height: the image's aspect)"
+    )
+    poster_image: str = Field(
+        "generated",
+        min_length=1,
+        description="'generated' (a photo-like picture each, 3:4) or an image file (every poster)",
+    )
+    light_m: tuple[float, float, float] | None = Field(
+        None,
+        description="a lamp at (x, y, z), m, arena frame (y down): the surfaces are lit by it, "
+        "unevenly, instead of evenly (image fidelity)",
+    )
+    light_share: float = Field(
+        0.6, ge=0, le=1, description="share of the light that comes from the lamp (the rest even)"
+    )
 
 
 class KeyRule(Params):

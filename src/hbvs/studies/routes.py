@@ -1,11 +1,8 @@
 """The route study (``hbvs routes``): teach each shape, then repeat it under each fault with
 hbvs and the baselines, on local cores or Dask; a table, a summary and figures.
 
-Faults act between teaching and repeating (:data:`ROUTE_FAULTS`): lighting (exposure and tone
-curve +-50%), an occluder over half the image for 4 s, a kidnap mid-route (0.3 m to the robot's
-right, turned 45 degrees), odometry that under-reads the motion by 10% and drifts 0.3 deg/s,
-one and three consecutive keys deleted, a start 0.2 m off the route. Methods: ``hbvs`` and the
-baselines ``odometry`` and ``heading`` (:mod:`hbvs.route.baselines`).
+The faults (:data:`~hbvs.sim.route_faults.ROUTE_FAULTS`) act between teaching and repeating.
+Methods: ``hbvs`` and the baselines ``odometry`` and ``heading`` (:mod:`hbvs.route.baselines`).
 
 Output folder: ``routes/SHAPE-sSEED/`` (the taught routes), ``repeats/NAME/`` (each repeat's
 log), ``runs.csv`` (a row a repeat), ``summary.json``, ``route_SHAPE.png``.
@@ -15,7 +12,6 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,45 +22,8 @@ import numpy as np
 from hbvs.config import SimConfig
 from hbvs.core.errors import ConfigError
 from hbvs.core.tomlio import deep_merge
+from hbvs.sim.route_faults import ROUTE_FAULTS, without_keys
 
-#: Faults between teaching and repeating: config overrides, start offset (m, m, deg), keys
-#: deleted from the middle of the route.
-ROUTE_FAULTS: dict[str, tuple[dict[str, Any], tuple[float, float, float], int]] = {
-    "none": ({}, (0.0, 0.0, 0.0), 0),
-    "brighter": ({"sensor": {"gain": 1.5, "gamma": 0.67}}, (0.0, 0.0, 0.0), 0),
-    "darker": ({"sensor": {"gain": 0.5, "gamma": 1.5}}, (0.0, 0.0, 0.0), 0),
-    "occluder": (
-        {
-            "faults": {
-                "occluder": [0.25, 0.0, 0.5, 1.0],
-                "occluder_from_s": 6.0,
-                "occluder_until_s": 10.0,
-            }
-        },
-        (0.0, 0.0, 0.0),
-        0,
-    ),
-    "kidnap": (
-        {
-            "faults": {
-                "kidnap_at_s": 8.0,
-                "kidnap_move_m": [0.3, 0.0],
-                "kidnap_turn_deg": 45.0,
-                "kidnap_frame": "robot",
-            }
-        },
-        (0.0, 0.0, 0.0),
-        0,
-    ),
-    "odometry": (
-        {"faults": {"wheel_scale_error": 0.1, "heading_drift_deg_s": 0.3}},
-        (0.0, 0.0, 0.0),
-        0,
-    ),
-    "missing1": ({}, (0.0, 0.0, 0.0), 1),
-    "missing3": ({}, (0.0, 0.0, 0.0), 3),
-    "start_off": ({}, (0.2, 0.0, 0.0), 0),
-}
 METHODS = ("hbvs", "odometry", "heading")
 
 RUN_FIELDS = (
@@ -179,18 +138,6 @@ def run_repeat(task: RepeatTask) -> dict[str, Any]:
         "relocalisations": st.get("relocalisations"),
         "wall_time_s": s.wall_time_s,
     }
-
-
-def without_keys(route: Path, copy: Path, n: int) -> Path:
-    """A copy of a route with ``n`` consecutive keys deleted from its middle."""
-    shutil.copytree(route, copy, dirs_exist_ok=True)
-    doc = json.loads((copy / "route.json").read_text(encoding="utf-8"))
-    keys = doc["keys"]
-    first = max(1, len(keys) // 2 - n // 2)
-    doc["keys"] = keys[:first] + keys[first + n :]
-    doc["deleted_keys"] = [k["index"] for k in keys[first : first + n]]
-    (copy / "route.json").write_text(json.dumps(doc), encoding="utf-8")
-    return copy
 
 
 def plan(
