@@ -54,3 +54,24 @@ def test_sweep_cli_errors(tmp_path, capsys, args, match):
         code = exc.code
     assert code != 0
     assert match in one_line_error(capsys)
+
+
+def test_a_start_one_controller_cannot_begin_from_is_its_failed_row(tmp_path, capsys):
+    """The room's starts face every way; the report's law cannot begin where the target is
+    behind the camera (it does not search). Its rows say so, the sweep finishes, and
+    fov_homing's rows are all there."""
+    import csv
+
+    argv = ["sweep", "--workspace", "room", "--samples", "8", "--fidelity", "model"]
+    argv += ["--controllers", "seed,fov_homing", "--workers", "1", "--json"]
+    code = main([*argv, "--out", str(tmp_path / "s")])
+    assert code in (0, 3)
+    summary = json.loads(capsys.readouterr().out)["controllers"]
+    rows = list(csv.DictReader((tmp_path / "s" / "runs.csv").open()))
+    seed = [r for r in rows if r["controller"] == "seed:homography"]
+    assert len(seed) == 8 and len(rows) == 16
+    never = [r for r in seed if r["stop_reason"] == "cannot start"]
+    assert never and summary["seed:homography"]["could_not_start"] == len(never)
+    assert all(r["success"] == "False" and "behind the camera" in r["message"] for r in never)
+    assert summary["seed:homography"]["success_rate"] <= 1 - len(never) / 8
+    assert summary["fov_homing"]["runs"] == 8 and summary["fov_homing"]["could_not_start"] == 0

@@ -65,6 +65,8 @@ def test_local_sweep_writes_rows_summary_and_maps(tmp_path, small_tasks):
         "final_heading_deg",
         "time_s",
         "target_lost",
+        "could_not_start",
+        "errors",
         "searched",
         "search_time_s",
     }
@@ -182,3 +184,17 @@ def test_a_sweep_interrupted_before_any_run_still_says_so(tmp_path, small_tasks)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["sweep"]["runs"] == 0 and summary["controllers"] == {}
     assert (tmp_path / "runs.csv").read_text().startswith("controller,")
+
+
+def test_a_run_that_raises_is_a_row_that_says_so(small_tasks, monkeypatch):
+    from hbvs.sim import run as sim_run
+    from hbvs.studies.sweep_run import run_task
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("a bug in one run")
+
+    monkeypatch.setattr(sim_run, "simulate", broken)
+    row = run_task(small_tasks[0])
+    assert row["stop_reason"] == "error" and row["success"] is False
+    assert row["message"] == "RuntimeError: a bug in one run"
+    assert row["time_s"] == 0.0 and row["final_position_m"] > 0  # it stayed at its start

@@ -8,6 +8,7 @@ build on it without importing each other in a circle.
 from __future__ import annotations
 
 import csv
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -53,7 +54,13 @@ ROW_FIELDS = (
     "search_time_s",
     "case",
     "wall_time_s",
+    "message",
 )
+
+#: The stop reason of a run that could not begin (a start its controller cannot see from).
+CANNOT_START = "cannot start"
+#: The stop reason of a run that raised an error of its own.
+RUN_ERROR = "error"
 
 
 def task_row(task: Task, s: RunSummary) -> dict[str, Any]:
@@ -85,6 +92,37 @@ def task_row(task: Task, s: RunSummary) -> dict[str, Any]:
         "search_time_s": s.state.get("search_time_s", 0.0),
         "case": s.case,
         "wall_time_s": s.wall_time_s,
+        "message": s.message,
+    }
+
+
+def failed_row(task: Task, reason: str, message: str) -> dict[str, Any]:
+    """The row of a run that never ran (``reason``: :data:`CANNOT_START` or :data:`RUN_ERROR`):
+    a failure where it started, the robot never having moved, with the error's one line.
+    """
+    return {
+        "controller": task.variant,
+        "x_m": task.x_m,
+        "z_m": task.z_m,
+        "phi_deg": task.phi_deg,
+        "seed": task.seed,
+        "success": False,
+        "reached_target": False,
+        "converged": False,
+        "stop_reason": reason,
+        "final_position_m": math.hypot(task.x_m, task.z_m),
+        "final_heading_deg": abs(task.phi_deg),
+        "time_s": 0.0,
+        "target_in_view": None,
+        "steps_out_of_view": None,
+        "target_lost": False,
+        "reversals": 0,
+        "corrections": None,
+        "searches": 0,
+        "search_time_s": 0.0,
+        "case": None,
+        "wall_time_s": 0.0,
+        "message": message,
     }
 
 

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from hbvs.studies.rows import write_rows
+from hbvs.studies.rows import CANNOT_START, RUN_ERROR, write_rows
 
 
 def _stats(values: Sequence[float]) -> dict[str, float | None]:
@@ -35,6 +35,8 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
             "final_heading_deg": _stats([r["final_heading_deg"] for r in rs]),
             "time_s": _stats([r["time_s"] for r in ok]),
             "target_lost": sum(bool(r["target_lost"]) for r in rs),
+            "could_not_start": sum(r.get("stop_reason") == CANNOT_START for r in rs),
+            "errors": sum(r.get("stop_reason") == RUN_ERROR for r in rs),
             "searched": sum(_searched(r) for r in rs),
             "search_time_s": _stats([float(r["search_time_s"]) for r in rs if _searched(r)]),
         }
@@ -151,11 +153,12 @@ def _draw_slice(fig: Any, ax: Any, sel: Sequence[dict[str, Any]], vmax: float) -
             )
     if colour_bar is not None:
         fig.colorbar(colour_bar, ax=ax, label="final error (mm)")
-    for failed, marker, colour, label in (
-        (False, "x", "tab:red", "missed target"),
-        (True, "^", "tab:orange", "target lost"),
+    for kind, marker, colour, label in (
+        ("missed", "x", "tab:red", "missed target"),
+        ("lost", "^", "tab:orange", "target lost"),
+        ("never", "s", "tab:gray", "could not start"),
     ):
-        pts = [r for r in bad if bool(r["target_lost"]) is failed]
+        pts = [r for r in bad if _failure(r) == kind]
         if pts:
             ax.scatter(
                 [r["x_m"] for r in pts],
@@ -165,6 +168,13 @@ def _draw_slice(fig: Any, ax: Any, sel: Sequence[dict[str, Any]], vmax: float) -
                 s=36,
                 label=label,
             )
+
+
+def _failure(row: dict[str, Any]) -> str:
+    """How a run failed: it never started (or raised), lost the target, or missed it."""
+    if row.get("stop_reason") in (CANNOT_START, RUN_ERROR):
+        return "never"
+    return "lost" if bool(row["target_lost"]) else "missed"
 
 
 def write_outputs(

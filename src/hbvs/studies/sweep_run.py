@@ -28,7 +28,15 @@ from hbvs.runtime.shutdown import (
     interrupt_signal,
     signal_name,
 )
-from hbvs.studies.rows import ROW_FIELDS, RowSink, Task, task_row
+from hbvs.studies.rows import (
+    CANNOT_START,
+    ROW_FIELDS,
+    RUN_ERROR,
+    RowSink,
+    Task,
+    failed_row,
+    task_row,
+)
 from hbvs.studies.sweep_report import write_outputs
 
 __all__ = [
@@ -46,7 +54,12 @@ def run_task(task: Task) -> dict[str, Any]:
     from hbvs.sim.run import simulate  # here, so that the module stays light to import
 
     config = SimConfig.model_validate(task.config)
-    s = simulate(config, None, figures=False)
+    try:
+        s = simulate(config, None, figures=False)
+    except ConfigError as exc:  # a start this controller cannot begin from: a failed row
+        return failed_row(task, CANNOT_START, str(exc))
+    except Exception as exc:  # any other error of one run: recorded, the sweep goes on
+        return failed_row(task, RUN_ERROR, f"{type(exc).__name__}: {exc}")
     if s.stop_reason is StopReason.INTERRUPTED:  # in this process: the sweep stops, no row
         raise Signalled(signal.Signals[s.signal] if s.signal else signal.SIGINT)
     return task_row(task, s)
