@@ -54,3 +54,31 @@ def test_run_homes_a_simulated_epuck_through_an_mjpeg_camera(tmp_path, capsys, w
     assert math.hypot(final.x, final.z) <= 0.01
     assert abs(math.degrees(final.phi)) <= 0.5
     assert len(read_log(tmp_path / "run" / "log.csv")["step"]) == summary["iterations"]
+
+
+def test_a_stop_the_robot_does_not_confirm_is_a_fault_after_the_summary(
+    tmp_path, capsys, world, monkeypatch
+):
+    """The run's own end (here the frames' end) is reported, then one line says the robot may
+    still be moving, and the exit status is 1; the summary says how the stop went."""
+    import cv2
+
+    from hbvs.core.geometry import Pose
+    from hbvs.robot.dryrun import DryRunDrive
+
+    d, renderer = world
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    for k in range(3):
+        cv2.imwrite(str(frames / f"f{k}.png"), renderer.render(Pose.from_degrees(0.12, -0.4, 20)))
+    monkeypatch.setattr(DryRunDrive, "stop", lambda self: False)  # no answer to the stop
+    argv = ["run", "--camera", str(frames), "--robot", "dry-run", "--target", str(d / "target.png")]
+    argv += ["--calibration", str(d / "camera.yaml"), "--out", str(tmp_path / "run")]
+    assert main(argv) == 1
+    captured = capsys.readouterr()
+    assert "ended end of frames" in captured.out
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in captured.err, captured.err
+    assert "did not confirm the stop (not confirmed): it may still be moving" in lines[0]
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["robot_stop"] == "not confirmed"

@@ -21,7 +21,14 @@ def exit_status(summary: Mapping[str, Any]) -> int:
 
 
 def report_real_run(summary: Any, run_dir: Path, as_json: bool) -> int:
-    """Print what a run on hardware did (its summary as JSON, or two lines); its exit status."""
+    """Print what a run on hardware did (its summary as JSON, or two lines); its exit status.
+
+    Raises
+    ------
+    RobotError
+        The robot did not confirm the final stop (after the summary is printed and written):
+        it may still be moving.
+    """
     import json
 
     if as_json:
@@ -29,7 +36,27 @@ def report_real_run(summary: Any, run_dir: Path, as_json: bool) -> int:
     else:
         print(f"ended {summary.stop_reason} after {summary.end_time_s:.1f} s: {summary.message}")
         print(f"run folder: {run_dir}")
+    check_stopped(summary.robot_stop)
     return exit_status(summary)
+
+
+def check_stopped(robot_stop: str | None) -> None:
+    """Refuse to end quietly when the final stop was not confirmed (``robot_stop`` is
+    ``not confirmed`` or ``failed: ...``): the robot may still be moving.
+
+    Raises
+    ------
+    RobotError
+        In one line, saying what to do.
+    """
+    from hbvs.core.errors import RobotError
+
+    state = robot_stop or ""
+    if state == "not confirmed" or state.startswith("failed"):
+        raise RobotError(
+            f"the robot did not confirm the stop ({state}): it may still be moving; stop it by "
+            "hand (switch it off) and check its link"
+        )
 
 
 def recorders(args: argparse.Namespace) -> list[Any]:

@@ -9,7 +9,7 @@ from contextlib import ExitStack
 from dataclasses import replace
 from typing import Any
 
-from hbvs.cli.common import EXIT_NOT_REACHED, recorders
+from hbvs.cli.common import EXIT_NOT_REACHED, check_stopped, recorders
 from hbvs.cli.robot_args import ros2_options
 
 
@@ -113,6 +113,7 @@ def teach_on_robot(args: argparse.Namespace, config: Any) -> int:
             f"ended {summary.stop_reason}: {summary.message}"
         )
         print(f"route folder: {run_dir.path}")
+    check_stopped(summary.robot_stop)
     if teacher.route is None:
         return EXIT_NOT_REACHED  # nothing taught: no route written
     return 0 if summary.converged else EXIT_NOT_REACHED
