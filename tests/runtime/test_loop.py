@@ -238,6 +238,19 @@ def test_a_real_time_loop_on_a_manual_clock_keeps_its_slots_without_sleeping():
     assert res.watchdog_stops == 0
 
 
+def test_a_slow_loop_ends_at_its_duration_not_a_period_later():
+    """A loop at 0.1 Hz with 2 s to run: one step, then its command is held until 2 s, not
+    10 s (the next slot), and the run's end is its last step's time."""
+    from hbvs.runtime.clock import ManualClock
+
+    clock, sensor, drive = ManualClock(100.0), ScriptedSensor(), FakeDrive()
+    timing = LoopTiming(10.0, 0, 2.0, 1, realtime=True)
+    res = run_loop(sensor, ConstantController(), drive, timing, (), clock)
+    assert res.stop_reason == "time limit" and res.iterations == 1
+    assert clock.now() - 100.0 == pytest.approx(2.0, abs=0.01)
+    assert res.t_end_s == pytest.approx(0.0) and drive.stops >= 1
+
+
 def test_the_log_holds_what_the_drive_carried_out_beside_what_was_sent(tmp_path):
     """The step's applied command is the drive's own report (here halved, as a robot that
     rounds or clamps would), not the loop's guess; a run ends with the wheels at zero."""

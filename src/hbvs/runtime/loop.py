@@ -326,10 +326,11 @@ def _step(s: _State, run: _Loop) -> RunResult | None:
     """One step of the loop; the result that ends the run, or ``None`` to go on."""
     timing, drive = run.timing, run.drive
     dt = timing.period_s
+    last_t = s.t  # the time of the last step (the run's end, if its time is up now)
     s.t = t = run.clock.now() - run.t0 if timing.realtime else s.k * dt
     if t > timing.duration_s + 1e-9:
         message = f"no convergence within {timing.duration_s:g} s"
-        return RunResult(s.k, t - dt, StopReason.TIME_LIMIT, message, s.command)
+        return RunResult(s.k, last_t, StopReason.TIME_LIMIT, message, s.command)
     t_sense = time.perf_counter()
     try:
         sight = sense(run.sensor, t)
@@ -378,7 +379,11 @@ def _step(s: _State, run: _Loop) -> RunResult | None:
         return end
     s.k += 1
     if run.dog is not None:
-        wait = max(0.0, run.t0 + s.k * dt - run.clock.now())
+        # the next step's slot, or the end of the run's time if that comes first (a slow loop
+        # must not hold its last command a whole period past duration_s)
+        now = run.clock.now()
+        end_s = run.t0 + timing.duration_s + 1e-3
+        wait = max(0.0, min(run.t0 + s.k * dt, end_s) - now)
         if due == (0.0, 0.0):
             run.dog.disarm()  # standing still: nothing to watch
         else:
