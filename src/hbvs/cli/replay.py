@@ -60,18 +60,15 @@ def _open_source(args: argparse.Namespace, config: Any) -> tuple[Any, Any, dict[
     """The frames, the calibration, and what the run folder must not touch."""
     from hbvs.core.camera_files import load_camera
     from hbvs.core.errors import InputError
-    from hbvs.sources.bag import BagSource, bag_camera, is_bag
+    from hbvs.sources.bag import is_bag, open_bag_camera
     from hbvs.sources.frames import FolderSource
 
     path = args.frames
     inputs = [args.target, args.calibration, args.config]
     if is_bag(path):
-        source = BagSource(path, args.image_topic, args.camera_info_topic, args.skip_bad_frames)
-        try:
-            camera = bag_camera(args.calibration, source)
-        except BaseException:
-            source.close()
-            raise
+        source, camera = open_bag_camera(
+            path, args.calibration, args.image_topic, args.camera_info_topic, args.skip_bad_frames
+        )
         where = {"inputs": inputs, "folders": []}
         where["folders" if path.is_dir() else "inputs"].append(path)
         return source, camera, where

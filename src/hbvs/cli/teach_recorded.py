@@ -124,7 +124,7 @@ def _open(args: argparse.Namespace, config: Any) -> tuple[Any, Any, Any, str]:
     from hbvs.core.camera_files import load_camera
     from hbvs.core.errors import InputError
     from hbvs.route.recorded import CommandTrack, PoseTrack
-    from hbvs.sources.bag import BagSource, bag_camera, is_bag
+    from hbvs.sources.bag import is_bag, open_bag_camera
     from hbvs.sources.bag_motion import read_motion
     from hbvs.sources.frames import FolderSource
 
@@ -135,12 +135,9 @@ def _open(args: argparse.Namespace, config: Any) -> tuple[Any, Any, Any, str]:
         if args.odometry is not None:
             args.usage_error("--odometry is for a frame folder: a bag's motion is its topics")
         motion = read_motion(path, args.odom_topic, args.cmd_topic)  # before opening frames
-        source = BagSource(path, args.image_topic, args.camera_info_topic, args.skip_bad_frames)
-        try:
-            camera = bag_camera(args.calibration, source)
-        except BaseException:
-            source.close()
-            raise
+        source, camera = open_bag_camera(
+            path, args.calibration, args.image_topic, args.camera_info_topic, args.skip_bad_frames
+        )
 
         def track(t0_ns: int) -> Any:
             t = (motion.t_ns - t0_ns) / 1e9

@@ -278,3 +278,21 @@ def bag_camera(calibration: Path | None, source: BagSource) -> Camera:
         found, info = True, exc
     where = f"{source.info_topic} in the bag"
     return choose_calibration(given, calibration, found, info, where, BAG_REMEDY)
+
+
+def open_bag_camera(
+    path: Path,
+    calibration: Path | None,
+    image_topic: str | None = None,
+    info_topic: str | None = None,
+    skip_bad: bool = False,
+) -> tuple[BagSource, Camera]:
+    """A bag's frames and their calibration (:func:`bag_camera`); the bag is closed again
+    when the calibration cannot be had.
+    """
+    source = BagSource(path, image_topic, info_topic, skip_bad)
+    try:
+        return source, bag_camera(calibration, source)
+    except BaseException:
+        source.close()
+        raise
