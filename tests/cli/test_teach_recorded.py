@@ -169,6 +169,7 @@ def test_bad_recordings_are_one_line_and_exit_1(views, tmp_path, capsys):
     folder = tmp_path / "frames"
     folder.mkdir()
     cv2.imwrite(str(folder / "a.png"), views[1][0][4])
+    (folder / "timestamps.csv").write_text("file,t_s\na.png,0.0\n")
     (tmp_path / "log.csv").write_text("t_s,speed\n0,0\n")
     cal = save_camera(views[0], tmp_path / "camera.yaml")
     argv = ["teach", "--from", str(folder), "--calibration", str(cal), "--out", str(tmp_path / "r")]
@@ -214,3 +215,42 @@ def test_a_route_taught_from_a_bag_is_repeated_by_a_robot(tmp_path, capsys):
     last = read_route(route).keys[-1].pose  # in the route's frame: the start's
     error = relative_pose(compose(START, last), final)
     assert math.hypot(error.x, error.z) < 0.01 and abs(math.degrees(error.phi)) < 0.5
+
+
+def test_more_bad_recordings_and_options_of_another_way_are_refused(views, tmp_path, capsys):
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    cv2.imwrite(str(folder / "a.png"), views[1][0][4])  # no timestamps.csv
+    cal = save_camera(views[0], tmp_path / "camera.yaml")
+    log = tmp_path / "log.csv"
+    log.write_text("t_s,v,w\n0,1e9,0\n")
+    out = ["--out", str(tmp_path / "r")]
+    for argv, match in [
+        (
+            ["--from", str(folder), "--calibration", str(cal), "--odometry", str(log)],
+            "no timestamps",
+        ),
+        (["--from", str(cal)], "is a file but not a bag"),
+    ]:
+        assert main(["teach", *argv, *out]) == 1, argv
+        assert match in one_line_error(capsys)
+    (folder / "timestamps.csv").write_text("file,t_s\na.png,0.0\n")
+    argv = ["teach", "--from", str(folder), "--calibration", str(cal), "--odometry", str(log)]
+    assert main([*argv, *out]) == 1
+    assert "is no robot's" in one_line_error(capsys)
+    points_bag = tmp_path / "pb"
+    argv = ["teach", "--fidelity", "points", "--shape", "straight", "--no-figures", "--bag"]
+    assert main([*argv, str(points_bag), "--out", str(tmp_path / "pr")]) == 0
+    capsys.readouterr()
+    assert main(["teach", "--from", str(points_bag), *out]) == 1
+    assert "has no image topic" in one_line_error(capsys)
+    assert not (tmp_path / "r").exists()
+    for argv, match in [
+        (["--shape", "l", "--odometry", str(log)], "for teaching from a recording"),
+        (["--shape", "l", "--calibration", str(cal)], "--calibration is for teaching on a robot"),
+        (["--from", str(points_bag), "--fidelity", "image"], "--fidelity is for simulation"),
+        (["--robot", "dry-run", "--camera", "0", "--shape", "l"], "--shape is for simulation"),
+    ]:
+        with pytest.raises(SystemExit) as exited:
+            main(["teach", *argv, *out])
+        assert exited.value.code == 2 and match in capsys.readouterr().err, argv

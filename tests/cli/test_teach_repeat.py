@@ -200,3 +200,28 @@ def test_a_fault_deletes_keys_from_a_copy_and_moves_the_start(route, tmp_path, c
     with pytest.raises(SystemExit) as exited:
         main(["repeat", str(route), "--fault", "kidnap", "--robot", "dry-run", "--camera", "0"])
     assert exited.value.code == 2 and "--fault is for simulation" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("extra", "match"),
+    [
+        (["--duration", "5"], "--duration is for repeating on a robot"),
+        (["--calibration", "camera.yaml"], "--calibration is for repeating on a robot"),
+        (["--fault", "start_off", "--start-offset", "0.1,0,0"], "moves the start itself"),
+    ],
+)
+def test_options_that_do_nothing_in_simulation_are_refused(route, tmp_path, capsys, extra, match):
+    with pytest.raises(SystemExit) as exited:
+        main(["repeat", str(route), "--out", str(tmp_path / "r"), *extra])
+    assert exited.value.code == 2 and match in capsys.readouterr().err
+
+
+def test_a_repeat_never_writes_over_a_route(route, tmp_path, capsys):
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(route, copy)
+    before = _files(copy)
+    assert main(["repeat", str(route), "--out", str(copy), "--overwrite"]) == 1
+    assert "holds a route (route.json)" in one_line_error(capsys)
+    assert _files(copy) == before

@@ -42,7 +42,8 @@ def test_an_ordinary_new_file_passes_and_nothing_is_created(ws):
         ("sym.png", "is an input"),  # a symbolic link to it
         ("frames/new.png", "inside the folder"),
         ("out.gif2", "not supported"),
-        ("frames", "no extension"),
+        ("frames", "is a folder: give a file name ending"),
+        ("noext", "give a file name ending .png"),
         ("dir.png", "is a folder"),
         ("nowhere/out.png", "does not exist"),
     ],

@@ -36,9 +36,26 @@ def test_a_folder_with_files_needs_overwrite_which_replaces_only_the_run_files(t
     (out / "notes.txt").write_text("mine")
     with pytest.raises(ConfigError, match="not empty"):
         claim_run_dir(out, "simulate", False)
-    with claim_run_dir(out, "simulate", True):
-        assert sorted(p.name for p in out.iterdir()) == [LOCK_NAME, "notes.txt"]
-    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
+    with claim_run_dir(out, "simulate", True):  # a sweep's map is not the simulation's
+        assert sorted(p.name for p in out.iterdir()) == [LOCK_NAME, "map_seed.png", "notes.txt"]
+    assert sorted(p.name for p in out.iterdir()) == ["map_seed.png", "notes.txt"]
+    (out / "runs.csv").write_text("old")
+    (out / "config.toml").write_text("mine")
+    with claim_run_dir(out, "sweep", True):  # and a simulation's config is not the sweep's
+        assert sorted(p.name for p in out.iterdir()) == [LOCK_NAME, "config.toml", "notes.txt"]
+
+
+def test_only_teaching_may_write_over_a_route(tmp_path):
+    out = tmp_path / "route"
+    (out / "keys").mkdir(parents=True)
+    for name in ("route.json", "camera.yaml", "config.toml", "route.png", "keys/key_000.png"):
+        (out / name).write_text("route")
+    for command in ("repeat", "simulate", "sweep"):
+        with pytest.raises(ConfigError, match=r"holds a route \(route\.json\)"):
+            claim_run_dir(out, command, True)
+        assert (out / "route.json").is_file() and (out / "config.toml").is_file()
+    with claim_run_dir(out, "teach", True):
+        assert sorted(p.name for p in out.rglob("*")) == [LOCK_NAME, "keys"]
 
 
 def test_a_failure_before_the_first_step_leaves_nothing(tmp_path):

@@ -251,7 +251,7 @@ SIMULATE = [
     case("simulate-video-empty-path", [*shlex.split(SIM), "--video", ""], 2, "empty"),
     case("simulate-video-no-folder", SIM + "--video nowhere/run.mp4", 1, "does not exist"),
     case("simulate-video-proc", SIM + "--video /proc/run.mp4", 1, "not writable"),
-    case("simulate-video-no-extension", SIM + "--video run", 1, "no extension"),
+    case("simulate-video-no-extension", SIM + "--video run", 1, "give a file name ending .mp4"),
     case("simulate-record-model", SIM + "--record rec", 1, "--fidelity image"),
     case(
         "simulate-record-not-empty",
@@ -620,7 +620,7 @@ CAPTURE = [
         "input",
     ),
     case("capture-out-extension", CT + "--camera frames --out t.gif2", 1, "not supported"),
-    case("capture-out-folder", CT + "--camera frames --out keep", 1, "not supported"),
+    case("capture-out-folder", CT + "--camera frames --out keep", 1, "is a folder"),
     case(
         "capture-out-folder-png",
         CT + "--camera frames --out k.png",

@@ -90,6 +90,8 @@ def _damage(tmp_path, change):
         (lambda d: d["keys"][1].update(image="../outside.png"), "outside the route folder"),
         (lambda d: d["path"].update(x_m=[0.0]), "lists of one length"),
         (lambda d: d.update(teach_time_s=None), "teach_time_s must be a finite number"),
+        (lambda d: d["keys"][1]["pose"].update(x_m=1e300), "x_m = 1e.300 is beyond any route"),
+        (lambda d: d["path"]["z_m"].__setitem__(0, -2e5), "path holds a number beyond any"),
     ],
 )
 def test_a_damaged_route_file_is_one_line(tmp_path, change, match):

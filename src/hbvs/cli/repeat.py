@@ -107,8 +107,15 @@ def run(args: argparse.Namespace) -> int:
         if args.fault != "none":
             args.usage_error("--fault is for simulation: a robot meets its own")
         return repeat_on_robot(args, config, route_dir, config_file)
-    if args.camera is not None:
-        args.usage_error("--camera repeats on a robot: name it with --robot")
+    for given, flag in (
+        (args.camera, "--camera"),
+        (args.calibration, "--calibration"),
+        (args.duration, "--duration"),
+    ):
+        if given is not None:
+            args.usage_error(f"{flag} is for repeating on a robot: name it with --robot")
+    if args.start_offset is not None and any(fault_offset):
+        args.usage_error(f"--fault {args.fault} moves the start itself: leave out --start-offset")
     plan = OutputPlan.of(args, [config_file], [route_dir]).check()
     o = args.start_offset or dict(zip(("x_m", "z_m", "phi_deg"), fault_offset, strict=True))
     offset = Pose(o["x_m"], o["z_m"], math.radians(o["phi_deg"]))

@@ -151,6 +151,7 @@ def run(args: argparse.Namespace) -> int:
     put(o, "route.shape", args.shape)
     put(o, "route.teach_speed_m_s", args.speed)
     config = resolve_config(args.config, o)
+    check_teach_options(args)
     if args.recording is not None:
         from hbvs.cli.teach_recorded import teach_from_recording
 
@@ -188,4 +189,38 @@ def run(args: argparse.Namespace) -> int:
             f"{st['teach_time_s']:.1f} s, {st['keys']} keys; ended {summary.stop_reason}"
         )
         print(f"route folder: {run_dir.path}")
+    if not (run_dir.path / "route.json").is_file():
+        print(
+            "hbvs teach: no route written: the drive gave fewer than two keys (a time limit or "
+            "a rate too low for the route?)",
+            file=sys.stderr,
+        )
+        return EXIT_NOT_REACHED
     return 0 if summary.converged else EXIT_NOT_REACHED
+
+
+#: Options of teaching from a recording (``--from``).
+RECORDING_ONLY = (
+    "image_topic",
+    "camera_info_topic",
+    "odom_topic",
+    "cmd_topic",
+    "odometry",
+)
+
+
+def check_teach_options(args: argparse.Namespace) -> None:
+    """Refuse options of another way of teaching than the one asked for (a usage error)."""
+    flag = {name: "--" + name.replace("_", "-") for name in (*RECORDING_ONLY, "calibration")}
+    if args.recording is None:
+        given = [flag[n] for n in RECORDING_ONLY if getattr(args, n) is not None]
+        if args.skip_bad_frames:
+            given.append("--skip-bad-frames")
+        if given:
+            args.usage_error(f"{', '.join(given)}: for teaching from a recording (--from)")
+        if args.robot is None and args.calibration is not None:
+            args.usage_error("--calibration is for teaching on a robot or from a recording")
+    elif args.fidelity is not None:
+        args.usage_error("--fidelity is for simulation: a recording's fidelity is its images")
+    if args.robot is not None and args.shape is not None:
+        args.usage_error("--shape is for simulation: on a robot, you drive the route")

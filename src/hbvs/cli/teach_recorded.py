@@ -22,6 +22,8 @@ import numpy as np
 
 #: Columns a commands log needs.
 LOG_COLUMNS = ("t_s", "v", "w")
+#: The fastest commands a log may hold (m/s, rad/s): beyond, it is not in these units.
+MAX_SPEED_M_S, MAX_TURN_RAD_S = 10.0, 100.0
 
 
 def recording_options(p: argparse.ArgumentParser) -> None:
@@ -104,6 +106,12 @@ def read_command_log(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
                 if not math.isfinite(ti):
                     raise InputError(f"--odometry {path}, line {n}: t_s is not finite")
                 ok = math.isfinite(vi) and math.isfinite(wi)
+                if ok and (abs(vi) > MAX_SPEED_M_S or abs(wi) > MAX_TURN_RAD_S):
+                    raise InputError(
+                        f"--odometry {path}, line {n}: v {vi:g} m/s, w {wi:g} rad/s is no "
+                        f"robot's (at most {MAX_SPEED_M_S:g} m/s and {MAX_TURN_RAD_S:g} rad/s): "
+                        "are the columns in m/s and rad/s?"
+                    )
                 t.append(ti)
                 v.append(vi if ok else 0.0)
                 w.append(wi if ok else 0.0)
@@ -149,10 +157,18 @@ def _open(args: argparse.Namespace, config: Any) -> tuple[Any, Any, Any, str]:
     for flag in ("image_topic", "camera_info_topic", "odom_topic", "cmd_topic"):
         if getattr(args, flag) is not None:
             args.usage_error(f"--{flag.replace('_', '-')} is for a ROS 2 bag; {path} is not one")
+    if path.is_file():
+        raise InputError(
+            f"--from {path} is a file but not a bag (.mcap, .db3): give a ROS 2 bag or a "
+            "folder of frames"
+        )
+    if not (path / "timestamps.csv").is_file():
+        raise InputError(
+            f"--from {path}: no timestamps.csv in it: a folder of frames to teach from needs "
+            "their times (hbvs run --record writes them), a bag needs metadata.yaml"
+        )
     if args.calibration is None or args.odometry is None:
         args.usage_error("a frame folder needs --calibration FILE and --odometry LOG.csv")
-    if path.is_file():
-        raise InputError(f"--from {path} is a file: give a folder of frames or a ROS 2 bag")
     t, v, w = read_command_log(args.odometry)
     camera = load_camera(args.calibration)
     source = FolderSource(path, config.loop.rate_hz, skip_bad=args.skip_bad_frames)

@@ -178,11 +178,14 @@ def output_file(
         ``overwrite``.
     """
     path = _check_path_text(path, what)
-    if path.suffix.lower() not in suffixes:
-        shown = path.suffix or "no extension"
-        raise ConfigError(f"{what} {path}: {shown} is not supported; use {', '.join(suffixes)}")
     if path.is_dir():
-        raise ConfigError(f"{what} {path} is a folder: give a file name")
+        raise ConfigError(f"{what} {path} is a folder: give a file name ending {suffixes[0]}")
+    if path.suffix.lower() not in suffixes:
+        if not path.suffix:
+            raise ConfigError(f"{what} {path}: give a file name ending {', '.join(suffixes)}")
+        raise ConfigError(
+            f"{what} {path}: {path.suffix} is not supported; use {', '.join(suffixes)}"
+        )
     if path.exists():
         if not stat.S_ISREG(path.stat().st_mode):
             raise ConfigError(f"{what} {path} is not a regular file (a device or a pipe?)")

@@ -34,8 +34,8 @@ except ImportError:  # pragma: no cover - not on Linux
 
 #: The lock file a run holds in its folder for as long as it runs.
 LOCK_NAME = f"{PRIVATE_PREFIX}lock"
-#: The files a run writes in its folder: ``--overwrite`` replaces these and nothing else.
-RUN_FILES = (
+#: The files a homing run writes in its folder (``simulate``, ``run``, ``replay``).
+_HOMING = (
     "config.toml",
     "log.csv",
     "summary.json",
@@ -43,13 +43,26 @@ RUN_FILES = (
     "commands.png",
     "epipoles.png",
     "path.png",
-    "runs.csv",
-    "route.json",
-    "camera.yaml",
-    "route.png",
 )
-#: Patterns of further run files (a sweep's convergence maps, a route's key images).
-RUN_PATTERNS = ("map_*.png", "keys/key_*.png", "route_*.png")
+#: What each command writes in its folder (names, then patterns): ``--overwrite`` replaces
+#: these and nothing else, so a command never deletes another's files.
+OWN_FILES: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "simulate": (_HOMING, ()),
+    "run": (_HOMING, ()),
+    "replay": (_HOMING, ()),
+    "sweep": (("runs.csv", "summary.json"), ("map_*.png",)),
+    "routes": (("runs.csv", "summary.json"), ("route_*.png",)),
+    "teach": (
+        ("config.toml", "log.csv", "summary.json", "route.json", "camera.yaml", "route.png"),
+        ("keys/key_*.png",),
+    ),
+    "repeat": (("config.toml", "log.csv", "summary.json", "route.png"), ()),
+}
+#: Every command's files (a command not listed replaces any of them).
+RUN_FILES = tuple(dict.fromkeys(n for names, _ in OWN_FILES.values() for n in names))
+RUN_PATTERNS = tuple(dict.fromkeys(q for _, pats in OWN_FILES.values() for q in pats))
+#: A folder holding this is a route: only ``teach`` may write over it.
+ROUTE_MARK = "route.json"
 
 
 def new_run_dir(command: str, root: Path = Path("runs")) -> Path:
@@ -98,9 +111,11 @@ def _lock(folder: Path) -> int | None:
     raise ConfigError(f"cannot lock the output folder {folder}: it keeps changing")
 
 
-def _run_files(folder: Path) -> list[Path]:
-    found = [folder / name for name in RUN_FILES if (folder / name).is_file()]
-    for pattern in RUN_PATTERNS:
+def _run_files(folder: Path, command: str) -> list[Path]:
+    """The files of ``folder`` that ``command`` writes (and so replaces)."""
+    names, patterns = OWN_FILES.get(command, (RUN_FILES, RUN_PATTERNS))
+    found = [folder / name for name in names if (folder / name).is_file()]
+    for pattern in patterns:
         found += sorted(p for p in folder.glob(pattern) if p.is_file())
     return found
 
@@ -121,10 +136,11 @@ class RunDir:
     before the run logged a step removes what the claim and the run made (:meth:`discard`).
     """
 
-    def __init__(self, path: Path, created: list[Path], fd: int | None) -> None:
+    def __init__(self, path: Path, created: list[Path], fd: int | None, command: str = "") -> None:
         self.path = path
         self._created = created  # folders made by the claim, innermost first
         self._fd = fd
+        self.command = command
 
     def release(self) -> None:
         """Give the folder up: remove the lock file and unlock it."""
@@ -149,7 +165,7 @@ class RunDir:
         )
         if done and not force:
             return
-        for p in _run_files(self.path):
+        for p in _run_files(self.path, self.command):
             p.unlink(missing_ok=True)
         for folder in self._created:
             try:
@@ -223,7 +239,8 @@ def claim_run_dir(
     command : str
         The command's name, for the default folder.
     overwrite : bool
-        Reuse a folder that holds files: the run's own files there are removed first.
+        Reuse a folder that holds files: the files ``command`` writes (:data:`OWN_FILES`) are
+        removed first, nothing else; a folder holding a route is refused unless teaching.
     inputs, folders : iterable of path
         Files and folders the command reads: the run folder may not be or lie inside one of
         the folders, nor, when reused, hold one of the inputs.
@@ -249,18 +266,23 @@ def claim_run_dir(
     else:
         path = output_folder(out, "--out", reuse=overwrite, inputs=inputs, folders=folders)
         created = _make(path)
-    run = RunDir(path, created, None)
+    run = RunDir(path, created, None, command)
     try:
         run._fd = _lock(path)
         if folder_entries(path) and not overwrite:
             raise ConfigError(
                 f"output folder {path} is not empty: choose another --out or add --overwrite "
-                "(which replaces the run's own files there)"
+                f"(which replaces the {command} run's own files there)"
+            )
+        if command != "teach" and (path / ROUTE_MARK).is_file():
+            raise ConfigError(
+                f"output folder {path} holds a route ({ROUTE_MARK}): give the {command} run "
+                "a folder of its own"
             )
     except ConfigError:
         run.release()
         raise
-    for p in _run_files(path):
+    for p in _run_files(path, command):
         p.unlink()
     return run
 

@@ -198,10 +198,17 @@ def _fail(folder: Path, why: str) -> InputError:
     return InputError(f"route {folder}: {why}")
 
 
+#: The largest magnitude of a number in a route: metres and degrees (a route of 100 km, a heading
+#: unwrapped over many turns); more is no route's.
+MAX_MAGNITUDE = 1e5
+
+
 def _number(doc: Mapping[str, Any], key: str, folder: Path, what: str) -> float:
     value = doc.get(key)
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
         raise _fail(folder, f"{what}: {key} must be a finite number, got {value!r:.40}")
+    if abs(value) > MAX_MAGNITUDE:
+        raise _fail(folder, f"{what}: {key} = {value:.3g} is beyond any route (at most 1e5)")
     return float(value)
 
 
@@ -245,6 +252,8 @@ def _path(doc: Any, folder: Path, what: str) -> np.ndarray:
     path = np.column_stack(cols)
     if not np.all(np.isfinite(path)):
         raise _fail(folder, f"{what} holds a number that is not finite")
+    if np.max(np.abs(path)) > MAX_MAGNITUDE:
+        raise _fail(folder, f"{what} holds a number beyond any route (at most 1e5)")
     return path
 
 

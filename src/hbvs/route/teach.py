@@ -174,8 +174,7 @@ class Teacher:
         return Pose(*self.path[-1]) if self.path else None
 
     def start(self, run: RunInfo) -> None:
-        """The run begins: the keys' folder is made."""
-        (self.folder / KEYS_DIR).mkdir(parents=True, exist_ok=True)
+        """The run begins (the keys' folder is made with the first key image)."""
 
     def step(self, step: Step) -> None:
         """One step: register, take a key if one is due, carry the odometry on."""
@@ -252,6 +251,7 @@ class Teacher:
         image = None
         if step.image is not None:
             image = key_image_name(index)
+            (self.folder / KEYS_DIR).mkdir(parents=True, exist_ok=True)
             if not cv2.imwrite(str(self.folder / image), step.image):
                 raise InputError(f"cannot write the key image {self.folder / image}")
         if self._taking is not None:

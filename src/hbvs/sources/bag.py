@@ -126,6 +126,11 @@ class BagSource(Closing):
 
     def _image_connection(self, topic: str | None) -> Any:
         images = self._topics(msgs.IMAGE_TYPES)
+        if not images:
+            raise InputError(
+                f"the bag {self.path} has no image topic (sensor_msgs/Image or "
+                "CompressedImage): record the camera's images with it"
+            )
         if topic is None:
             if len(images) != 1:
                 raise InputError(
