@@ -90,7 +90,13 @@ def test_a_route_driven_by_hand_is_repeated_by_its_images(tmp_path, capsys):
         proc = subprocess.Popen(args, stdin=slave, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         os.close(slave)
         try:
-            time.sleep(4.0)  # the link and the camera come up
+            # the link and the camera come up: wait for the loop's first steps (a loaded
+            # machine takes longer), so that every key drives for its whole time
+            log, end = route / "log.csv", time.monotonic() + 60.0
+            while time.monotonic() < end and proc.poll() is None:
+                if log.is_file() and len(log.read_bytes().splitlines()) >= 3:
+                    break
+                time.sleep(0.1)
             for key, hold in (("w", 5.0), ("a", 3.0), ("w", 3.0), ("q", 0.0)):
                 os.write(master, key.encode())
                 time.sleep(hold)
