@@ -74,9 +74,9 @@ def test_start_at_target(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("args", "match"),
     [
-        (["--start", "abc"], "--start needs three numbers"),
-        (["--start", "0.1,-0.4"], "--start needs three numbers"),
-        (["--start", "0.1,-0.4,nan"], "--start needs three numbers"),
+        (["--start", "abc"], "--start: expected three numbers"),
+        (["--start", "0.1,-0.4"], "--start: expected three numbers"),
+        (["--start", "0.1,-0.4,nan"], "--start: expected three numbers"),
         (["--rate", "0"], "must be positive"),
         (["--rate", "-2"], "must be positive"),
         (["--rate", "fast"], "expected a number"),

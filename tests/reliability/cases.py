@@ -210,10 +210,10 @@ SIMULATE = [
         ("psi-rate", "fast", "invalid choice"),
     ]
 ] + [
-    case("simulate-start-nan", SIM + "--start nan,0,0", 2, "--start needs three numbers"),
-    case("simulate-start-inf", SIM + "--start 0.1,-0.4,inf", 2, "--start needs three numbers"),
-    case("simulate-start-two", SIM + "--start 0.1,-0.4", 2, "--start needs three numbers"),
-    case("simulate-start-text", SIM + "--start abc", 2, "--start needs three numbers"),
+    case("simulate-start-nan", SIM + "--start nan,0,0", 2, "--start: expected three numbers"),
+    case("simulate-start-inf", SIM + "--start 0.1,-0.4,inf", 2, "--start: expected three numbers"),
+    case("simulate-start-two", SIM + "--start 0.1,-0.4", 2, "--start: expected three numbers"),
+    case("simulate-start-text", SIM + "--start abc", 2, "--start: expected three numbers"),
     case("simulate-unknown-flag", SIM + "--frobnicate", 2, "unrecognized arguments"),
     case("simulate-start-far", SIM + "--start 100,0,0", 1, "start.x_m"),
     case("simulate-too-many-steps", SIM + "--rate 1000 --duration 36000", 1, "steps"),

@@ -66,7 +66,7 @@ def parse_start(text: str) -> dict[str, float]:
         values = []
     if len(values) != 3 or not all(math.isfinite(v) for v in values):
         raise argparse.ArgumentTypeError(
-            f"--start needs three numbers X,Z,PHI_DEG (metres, metres, degrees), got {text!r}"
+            f"expected three numbers X,Z,PHI_DEG (metres, metres, degrees), got {text!r}"
         )
     return dict(zip(("x_m", "z_m", "phi_deg"), values, strict=True))
 
