@@ -32,7 +32,7 @@ def test_a_kidnap_in_the_robot_frame_moves_it_to_its_right_whatever_its_heading(
 
 
 def test_slip_is_read_from_the_faults_in_radians():
-    assert slip(FaultParams(wheel_scale_error=-0.1, heading_drift_deg_s=2.0)) == pytest.approx(
+    assert slip(FaultParams(wheel_scale_error=-0.1, heading_drift_deg_m=2.0)) == pytest.approx(
         (-0.1, math.radians(2.0))
     )
 

@@ -64,11 +64,15 @@ def test_stop_drops_the_fraction_of_a_step():
 
 def test_slip_moves_the_robot_unlike_its_odometry_which_does_not_know():
     world = World(CAMERA, Wall(0.5), Pose(0.0, -0.3, 0.0))
-    drive = SimDrive(world, DiffDrive(), False, (), (0.1, math.radians(1.0)))
+    drive = SimDrive(world, DiffDrive(), False, (), (0.1, math.radians(20.0)))  # 20 deg/m
     carried = drive.apply(0.05, 0.0, 1.0)
     assert carried == (0.05, 0.0)  # the odometry's
-    assert world.pose.phi == pytest.approx(math.radians(1.0))
+    assert world.pose.phi == pytest.approx(math.radians(1.0))  # 5 cm rolled: 1 degree
     assert math.hypot(world.pose.x, world.pose.z + 0.3) == pytest.approx(0.055, rel=1e-3)
     before = world.pose
     drive.apply(0.0, 0.0, 1.0)  # standing still, nothing drifts
     assert world.pose == before
+    b = DiffDrive().axle_m
+    drive.apply(0.0, 0.2, 1.0)  # on the spot: each wheel rolls 0.1 b m, and drifts with it
+    turned = world.pose.phi - before.phi
+    assert turned == pytest.approx(0.2 * 1.1 + math.radians(20.0) * 0.1 * b)

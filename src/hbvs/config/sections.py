@@ -225,8 +225,12 @@ class FaultParams(Params):
     wheel_scale_error: float = Field(
         0.0, ge=-0.5, le=0.5, description="the robot moves this share more than its odometry says"
     )
-    heading_drift_deg_s: float = Field(
-        0.0, ge=-30, le=30, description="the robot turns this much more than its odometry says"
+    heading_drift_deg_m: float = Field(
+        0.0,
+        ge=-360,
+        le=360,
+        description="the robot turns this much more than its odometry says, deg per metre its "
+        "wheels roll (the mean of both)",
     )
 
     @model_validator(mode="after")

@@ -61,10 +61,10 @@ class Kidnap:
 
 
 def slip(faults: FaultParams) -> tuple[float, float]:
-    """The ``(scale, drift rad/s)`` by which the robot moves unlike its odometry
+    """The ``(scale, drift rad/m)`` by which the robot moves unlike its odometry
     (:class:`~hbvs.sim.world.SimDrive`).
     """
-    return faults.wheel_scale_error, math.radians(faults.heading_drift_deg_s)
+    return faults.wheel_scale_error, math.radians(faults.heading_drift_deg_m)
 
 
 def scramble_tiles(

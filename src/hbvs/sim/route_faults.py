@@ -2,8 +2,8 @@
 study): lighting (exposure and tone curve +-50%; a lamp 0.2 m above the walls toward the front-
 right corner that lights the arena unevenly, walls 0.6x to 2.5x as bright), an occluder over
 half the image for 4 s, a kidnap mid-route (0.3 m to the robot's right, turned 45 degrees),
-odometry that under-reads the motion by 10% and drifts 0.3 deg/s, one and three consecutive keys
-deleted, a start 0.2 m off the route.
+odometry that under-reads the motion by 10% and drifts 6 deg per metre rolled, one and three
+consecutive keys deleted, a start 0.2 m off the route.
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ ROUTE_FAULTS: dict[str, tuple[dict[str, Any], tuple[float, float, float], int]] 
         0,
     ),
     "odometry": (
-        {"faults": {"wheel_scale_error": 0.1, "heading_drift_deg_s": 0.3}},
+        {"faults": {"wheel_scale_error": 0.1, "heading_drift_deg_m": 6.0}},
         (0.0, 0.0, 0.0),
         0,
     ),

@@ -132,8 +132,9 @@ class SimDrive(Stopping):
         in order at each step's time ``t = k dt`` before the robot moves on.
     slip : tuple of float
         ``(scale, drift)``: the robot moves ``1 + scale`` times what its wheels were set to
-        and turns ``drift`` rad/s more (wheel wear, slip); what ``apply`` returns, the
-        odometry, does not know it.
+        and turns ``drift`` rad more for each metre its wheels roll (the mean of both: wheel
+        wear, slip; a slow pivot drifts little); what ``apply`` returns, the odometry, does
+        not know it.
     """
 
     def __init__(
@@ -167,8 +168,8 @@ class SimDrive(Stopping):
         if self.whole_steps and dt > 0:
             v, w = self._stepped(v, w, dt)
         scale, drift = self.slip
-        moving = v != 0.0 or w != 0.0
-        true_v, true_w = v * (1 + scale), w * (1 + scale) + (drift if moving else 0.0)
+        rolled = 0.5 * sum(abs(s) for s in self.robot.wheel_speeds(v, w))  # m/s of the wheels
+        true_v, true_w = v * (1 + scale), w * (1 + scale) + drift * rolled
         self.world.pose = integrate_unicycle(self.world.pose, true_v, true_w, dt)
         self.world.t += dt
         self.stopped = v == 0.0 and w == 0.0
