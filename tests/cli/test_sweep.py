@@ -56,6 +56,7 @@ def test_sweep_cli_errors(tmp_path, capsys, args, match):
     assert match in one_line_error(capsys)
 
 
+@pytest.mark.slow
 def test_a_start_one_controller_cannot_begin_from_is_its_failed_row(tmp_path, capsys):
     """The room's starts face every way; the report's law cannot begin where the target is
     behind the camera (it does not search). Its rows say so, the sweep finishes, and

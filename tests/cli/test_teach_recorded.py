@@ -116,6 +116,7 @@ def check_route(folder, frames):
     return route
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("motion", ["odometry", "commands"])
 def test_a_bag_teaches_a_route_placed_by_its_odometry_or_commands(views, tmp_path, capsys, motion):
     bag = make_bag(tmp_path / "drive", views, motion)
@@ -128,6 +129,7 @@ def test_a_bag_teaches_a_route_placed_by_its_odometry_or_commands(views, tmp_pat
     assert (out / "route.png").is_file() and (out / "config.toml").is_file()
 
 
+@pytest.mark.slow
 def test_a_frame_folder_teaches_with_the_log_of_its_commands(views, tmp_path, capsys):
     camera, frames = views
     folder = tmp_path / "frames"

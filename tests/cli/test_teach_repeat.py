@@ -131,6 +131,7 @@ def _pose_xz(message):
     return message.pose.position.x, message.pose.position.z
 
 
+@pytest.mark.slow
 def test_a_repeat_records_its_bag_and_rerun_file_in_the_route_frame(route, tmp_path, capsys):
     """The follower's pose and the true pose, both in the taught start's frame: they agree to
     centimetres, end at the last key's pose, and the map draws the taught path."""

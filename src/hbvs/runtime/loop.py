@@ -345,7 +345,6 @@ def _step(s: _State, run: _Loop) -> RunResult | None:
         return RunResult(s.k, t, StopReason.TOO_SLOW, slow, s.command)
     t_control = time.perf_counter()
     command = s.command = controller_command(run.controller, m)
-    s.steps = s.k + 1
     t_done = time.perf_counter()
     commanded, problem = safe_command(command, drive.limit)
     s.pending.append(commanded)
@@ -360,8 +359,10 @@ def _step(s: _State, run: _Loop) -> RunResult | None:
     def emit(applied: tuple[float, float]) -> None:
         image, estimate = sight.image, sight.estimate
         step = Step(s.k, t, m, command, commanded, applied, image, estimate, truth, timings)
-        for observer in run.observers:
-            observer.step(step)
+        with deferred_signals():  # a step is counted and recorded whole, or not at all
+            s.steps = s.k + 1
+            for observer in run.observers:
+                observer.step(step)
 
     if end is None:
         try:
