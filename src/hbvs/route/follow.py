@@ -38,6 +38,7 @@ from hbvs.core.geometry import Pose, ScaledPose, wrap_angle
 from hbvs.core.measurement import Measurement
 from hbvs.robot.unicycle import integrate_unicycle
 from hbvs.route.folder import Route
+from hbvs.route.frame import POSE_FIELDS
 from hbvs.route.geometry import (
     compose,
     euclidean,
@@ -189,9 +190,8 @@ class RouteFollower:
         return project_on_path(self.xz, self.s_path, (pose.x, pose.z), lo, hi)
 
     def _key_ahead(self, s: float) -> int:
-        """The key ahead at ``s``: the first not passed by ``switch_margin_m``. Keys within
-        the margin of the route's end (a turn on the spot there) cannot be passed: within the
-        homing distance of the end the last key is the one ahead.
+        """The key ahead at ``s``: the first not passed by ``switch_margin_m``; within the
+        homing distance of the end, past the keys at the end (which cannot be passed).
         """
         keys, p = self.route.keys, self.params
         s_end = self.s_path[-1]
@@ -370,8 +370,8 @@ class RouteFollower:
 
 
 def _pose_telemetry(pose: Pose) -> dict[str, float]:
-    """The follower's pose in its telemetry (``x_route_m``, ``z_route_m``, ``phi_route_deg``)."""
-    return {"x_route_m": pose.x, "z_route_m": pose.z, "phi_route_deg": math.degrees(pose.phi)}
+    """The follower's pose in its telemetry (:data:`~hbvs.route.frame.POSE_FIELDS`)."""
+    return dict(zip(POSE_FIELDS, (pose.x, pose.z, math.degrees(pose.phi)), strict=True))
 
 
 def make_follower(

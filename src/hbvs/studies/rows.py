@@ -63,6 +63,17 @@ CANNOT_START = "cannot start"
 RUN_ERROR = "error"
 
 
+def _task_cells(task: Task) -> dict[str, Any]:
+    """The cells a row takes from its task: the controller and the start."""
+    return {
+        "controller": task.variant,
+        "x_m": task.x_m,
+        "z_m": task.z_m,
+        "phi_deg": task.phi_deg,
+        "seed": task.seed,
+    }
+
+
 def task_row(task: Task, s: RunSummary) -> dict[str, Any]:
     """The CSV row of a task's run, from the run's summary ``s`` (a simulation's: with truth)."""
     truth = s.sim
@@ -71,11 +82,7 @@ def task_row(task: Task, s: RunSummary) -> dict[str, Any]:
     in_view = bool(truth.target_in_view) or not task.needs_view
     success = bool(truth.reached_target and in_view and s.converged)
     return {
-        "controller": task.variant,
-        "x_m": task.x_m,
-        "z_m": task.z_m,
-        "phi_deg": task.phi_deg,
-        "seed": task.seed,
+        **_task_cells(task),
         "success": success,
         "reached_target": truth.reached_target,
         "converged": s.converged,
@@ -101,11 +108,7 @@ def failed_row(task: Task, reason: str, message: str) -> dict[str, Any]:
     a failure where it started, the robot never having moved, with the error's one line.
     """
     return {
-        "controller": task.variant,
-        "x_m": task.x_m,
-        "z_m": task.z_m,
-        "phi_deg": task.phi_deg,
-        "seed": task.seed,
+        **_task_cells(task),
         "success": False,
         "reached_target": False,
         "converged": False,
