@@ -24,7 +24,7 @@ from hbvs.control.endgame import (
     verdict,
 )
 from hbvs.core.geometry import Pose
-from hbvs.robot.unicycle import integrate_unicycle
+from hbvs.core.unicycle import integrate_unicycle
 
 EPUCK = Resolution.of_wheels(2 * math.pi * 0.0205 / 1000, 0.053)
 
@@ -99,10 +99,10 @@ def test_reverse_distance_grows_with_the_error():
 
 
 def test_creep_gain_sets_the_speed_and_so_the_duration_of_a_short_drive():
-    p = EndgameParams()
+    p = EndgameParams(creep_gain=1.0, speed_m_s=0.015)
     speed, end = timed_drive(0.0, -0.001, p, Pacing(), 0.0)  # 1 mm back, no known period
     assert speed == pytest.approx(-0.001) and end == pytest.approx(1.0, abs=1e-5)
-    speed, end = timed_drive(0.0, 0.001, EndgameParams(creep_gain=0.5), Pacing(), 0.0)
+    speed, end = timed_drive(0.0, 0.001, p.model_copy(update={"creep_gain": 0.5}), Pacing(), 0.0)
     assert speed == pytest.approx(0.0005) and end == pytest.approx(2.0, abs=1e-5)
     # a long one goes at speed_m_s; a slow loop slows both
     speed, _ = timed_drive(0.0, 0.05, p, Pacing(pace=0.5), 0.0)
@@ -110,6 +110,20 @@ def test_creep_gain_sets_the_speed_and_so_the_duration_of_a_short_drive():
     # whole periods of a known loop: 10 periods of 0.1 s, ending half a period early
     speed, end = timed_drive(3.0, 0.001, p, Pacing(period_s=0.1), 0.0)
     assert speed == pytest.approx(0.001) and end == pytest.approx(3.95)
+
+
+def test_a_corrective_turn_is_timed_like_a_drive():
+    from hbvs.control.endgame import timed_turn
+
+    p = EndgameParams(turn_gain=5.0)
+    # 2 deg at 5/s: 0.2 s, at most the paced turn-rate limit; no known period: exact
+    rate, end = timed_turn(0.0, math.radians(2.0), p, Pacing(w_max=3.0), 0.0)
+    assert rate == pytest.approx(5.0 * math.radians(2.0)) and end == pytest.approx(0.2, abs=1e-5)
+    rate, _ = timed_turn(0.0, -2.0, p, Pacing(w_max=3.0), 0.0)  # a large one: the limit
+    assert rate == pytest.approx(-3.0)
+    # on a 10 Hz loop: whole periods at the rate that turns exactly the angle
+    rate, end = timed_turn(1.0, 0.05, p, Pacing(w_max=3.0, period_s=0.1), 0.0)
+    assert rate * 0.2 == pytest.approx(0.05) and end == pytest.approx(1.15)
 
 
 def test_the_plans_of_a_shift_and_a_creep():

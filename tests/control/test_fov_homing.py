@@ -33,7 +33,7 @@ def test_target_bearing_and_heading_band():
     lo, hi = c.heading_band(p)
     centre = math.degrees((lo + hi) / 2)
     assert centre == pytest.approx(math.degrees(math.atan2(0.24, 1.8)))
-    assert math.degrees(hi - lo) == pytest.approx(2 * (30 - 8))
+    assert math.degrees(hi - lo) == pytest.approx(2 * (30 - c.params.fov_margin_deg))
 
 
 def test_approach_steers_towards_the_axis_within_limits():
@@ -64,14 +64,26 @@ def _settle(c, x, z, phi_deg, t0=1.0, noise=0.0, seed=0):
     raise AssertionError("the settle never ended")
 
 
-def test_arriving_it_stands_still_then_a_large_lateral_error_makes_it_reverse():
+def test_arriving_it_stands_still_then_a_lateral_error_is_shifted_away():
     c = FovHomingController(FovHomingParams(), HFOV)
-    c.update(_m(0.03, -0.3, 0.0))
-    cmd = c.update(_m(0.03, -0.001, 0.0))
+    c.update(_m(0.005, -0.3, 0.0))
+    cmd = c.update(_m(0.005, -0.001, 0.0))
     assert c.phase is Phase.SETTLE and (cmd.v, cmd.w) == (0.0, 0.0)
-    cmd = _settle(c, 0.03, -0.001, 0.0)
-    assert c.phase is Phase.REVERSE and c.reversals == 1
-    assert cmd.v < 0
+    cmd = _settle(c, 0.005, -0.001, 0.0)  # 5 mm beside it: a shift, first a turn in place
+    assert c.phase is Phase.TURN and c.reversals == 0 and c.corrections == 1
+    assert cmd.v == 0.0 and cmd.w < 0  # x > 0: it backs up heading right, -atan(x / b)
+
+
+def test_a_lateral_error_no_approach_can_remove_makes_it_reverse_at_once():
+    # 30 mm beside the target 1 mm short of its depth: more than a shift fixes, so it backs up
+    # without standing still first; so too 0.2 m beside it 0.3 m away (beyond the widest
+    # heading that keeps the target in view)
+    for x, z in ((0.03, -0.001), (0.2, -0.3)):
+        c = FovHomingController(FovHomingParams(), HFOV)
+        cmd = c.update(_m(x, z, 0.0))
+        assert c.phase is Phase.REVERSE and c.reversals == 1 and cmd.v < 0
+    c = FovHomingController(FovHomingParams(), HFOV)
+    assert c.update(_m(0.1, -0.3, 0.0)).v > 0 and c.phase is Phase.APPROACH  # within reach
 
 
 def test_settled_past_the_target_it_reverses_behind_it_instead_of_approaching_forward():
@@ -129,8 +141,10 @@ def test_a_residual_above_the_noise_limit_is_corrected():
 
 
 def test_at_target_and_invalid():
-    c = FovHomingController(FovHomingParams(), HFOV)
-    statuses = [c.update(_m(0.0, 0.0, 0.0, 0.1 * k)).status for k in range(12)]
+    p = FovHomingParams()
+    c = FovHomingController(p, HFOV)
+    frames = p.endgame.settle_frames
+    statuses = [c.update(_m(0.0, 0.0, 0.0, 0.1 * k)).status for k in range(frames)]
     assert statuses[-1] is Status.AT_TARGET and set(statuses[:-1]) == {Status.RUNNING}
     c = FovHomingController(FovHomingParams(), HFOV)
     cmd = c.update(Measurement.invalid(0.0, "frame dropped"))
@@ -160,7 +174,7 @@ def test_homes_in_points_mode_with_the_target_in_view(tmp_path, start):
     v, w = np.array(log["v"], float), np.array(log["w"], float)
     robot = DiffDrive()
     wheels = np.abs([robot.wheel_speeds(a, b) for a, b in zip(v, w, strict=True)])
-    assert wheels.max() <= robot.max_wheel_speed + 1e-12
+    assert wheels.max() <= robot.max_wheel_speed + 1e-9  # the log's digits
     # no oscillation at the end: over the last 40 steps v and w change sign only a few times
     for u in (v[-40:], w[-40:]):
         signs = np.sign(u[np.abs(u) > 1e-6])

@@ -83,13 +83,15 @@ def test_it_searches_towards_the_last_sighting(x, turn):
 
 def test_without_a_sighting_it_turns_the_default_way():
     for direction, sign in (("left", 1), ("right", -1)):
-        c = SearchingController(Inner(), SearchParams(wait_s=0.0, default_direction=direction))
+        c = SearchingController(
+            Inner(), SearchParams(wait_s=0.0, start_wait_s=0.0, default_direction=direction)
+        )
         assert np.sign(c.update(_lost(0.0)).w) == sign
 
 
 def test_found_target_is_confirmed_over_frames_before_homing_resumes():
     inner = Inner()
-    c = SearchingController(inner, SearchParams(wait_s=0.0, confirm_frames=3))
+    c = SearchingController(inner, SearchParams(wait_s=0.0, start_wait_s=0.0, confirm_frames=3))
     _run(c, [_lost(0.1 * k) for k in range(5)])
     cmds = _run(c, [_seen(0.5 + 0.1 * k) for k in range(3)])
     assert [cmd.v for cmd in cmds[:2]] == [0.0, 0.0] and cmds[1].w == 0.0  # standing still
@@ -100,7 +102,7 @@ def test_found_target_is_confirmed_over_frames_before_homing_resumes():
 def test_a_spurious_fit_is_never_taken_for_the_target():
     """Another wall's texture may give a valid homography now and then, never a steady pose."""
     inner = Inner()
-    c = SearchingController(inner, SearchParams(wait_s=0.0, max_turns=1.0))
+    c = SearchingController(inner, SearchParams(wait_s=0.0, start_wait_s=0.0, max_turns=1.0))
     rng = np.random.default_rng(3)
     t, status = 0.0, Status.RUNNING
     while status is Status.RUNNING:
@@ -116,7 +118,9 @@ def test_a_spurious_fit_is_never_taken_for_the_target():
 
 
 def test_the_search_budget_ends_the_run_as_lost():
-    c = SearchingController(Inner(), SearchParams(wait_s=0.0, rate_rad_s=0.5, max_turns=1.0))
+    c = SearchingController(
+        Inner(), SearchParams(wait_s=0.0, start_wait_s=0.0, rate_rad_s=0.5, max_turns=1.0)
+    )
     t, cmd = 0.0, None
     for _ in range(1000):  # 100 s: far beyond one turn at 0.5 rad/s
         cmd = c.update(_lost(t))
@@ -129,7 +133,9 @@ def test_the_search_budget_ends_the_run_as_lost():
     state = c.summary_state()
     assert state["searches"] == 1 and state["search_turns"] == pytest.approx(1.0, abs=0.02)
     # the time budget too
-    c = SearchingController(Inner(), SearchParams(wait_s=0.0, max_time_s=3.0, max_turns=50))
+    c = SearchingController(
+        Inner(), SearchParams(wait_s=0.0, start_wait_s=0.0, max_time_s=3.0, max_turns=50)
+    )
     statuses = [c.update(_lost(0.1 * k)).status for k in range(40)]
     assert Status.LOST in statuses and statuses.index(Status.LOST) == 30
 
@@ -139,3 +145,14 @@ def test_the_seed_law_stays_faithful_unless_asked():
     assert with_search(inner, SearchParams(), is_seed=True) is inner
     assert isinstance(with_search(inner, SearchParams(seed_too=True), True), SearchingController)
     assert with_search(inner, SearchParams(enabled=False), is_seed=False) is inner
+
+
+def test_at_the_start_it_waits_only_briefly_and_after_a_loss_the_full_wait():
+    p = SearchParams(wait_s=1.0, start_wait_s=0.3)
+    c = SearchingController(Inner(), p)
+    modes = [(c.update(_lost(0.1 * k)), c.mode)[1] for k in range(6)]
+    assert modes[:3] == [Mode.WAITING] * 3 and modes[3] is Mode.SEARCHING  # 0.3 s, not 1 s
+    c = SearchingController(Inner(), SearchParams(wait_s=1.0, start_wait_s=0.3, confirm_frames=1))
+    c.update(_seen(0.0))
+    modes = [(c.update(_lost(0.1 + 0.1 * k)), c.mode)[1] for k in range(12)]
+    assert modes[:10] == [Mode.WAITING] * 10 and modes[10] is Mode.SEARCHING  # a full second

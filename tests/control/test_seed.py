@@ -26,7 +26,7 @@ from hbvs.core.geometry import (
     psi_from_pose,
 )
 from hbvs.core.measurement import Measurement
-from hbvs.robot.unicycle import integrate_unicycle
+from hbvs.core.unicycle import integrate_unicycle
 
 from ..support import ALPHA, NZ_OVER_DPI
 

@@ -30,7 +30,7 @@ from hbvs.core.geometry import (
     uncentre_homography,
     wrap_angle,
 )
-from hbvs.robot.unicycle import integrate_unicycle
+from hbvs.core.unicycle import integrate_unicycle
 from hbvs.vision.homography import fit_homography_dlt
 
 from ..support import ALPHA, NZ_OVER_DPI, WALL_D

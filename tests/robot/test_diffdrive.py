@@ -106,3 +106,21 @@ def test_limit_is_safe_for_any_input(v, w, max_steps):
         assert max(abs(s) for s in r.wheel_speeds(lv, lw)) == pytest.approx(r.max_wheel_speed)
         s = max(abs(v), abs(w))
         assert abs(lv * (w / s) - lw * (v / s)) <= 1e-9 * max(abs(lv), abs(lw))
+
+
+def test_the_quickest_homing_by_hand():
+    from hbvs.robot.diffdrive import quickest_homing_s
+
+    d = DiffDrive()
+    v = d.max_wheel_speed  # 0.1288 m/s
+    w = 2 * v / d.axle_m  # 4.86 rad/s in place
+    # straight ahead of the target, facing it: drive only
+    assert quickest_homing_s(0.0, -0.3, 0.0, d) == pytest.approx(0.3 / v)
+    # 0.3 m right of it, facing the wall: turn 90 deg left, drive, turn back 90 deg
+    assert quickest_homing_s(0.3, 0.0, 0.0, d) == pytest.approx(0.3 / v + math.pi / w)
+    # past the target facing the wall: backing up needs no turn at all
+    assert quickest_homing_s(0.0, 0.2, 0.0, d) == pytest.approx(0.2 / v)
+    # at the target, turned: a turn in place
+    assert quickest_homing_s(0.0, 0.0, 1.0, d) == pytest.approx(1.0 / w)
+    # the report's start: 3.3 s (the figure)
+    assert quickest_homing_s(0.12, -0.40, math.radians(20), d) == pytest.approx(3.31, abs=0.01)

@@ -39,8 +39,8 @@ from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
 from hbvs.config import resolve_config
 from hbvs.core.geometry import Pose
+from hbvs.core.unicycle import integrate_unicycle
 from hbvs.robot.ros2_convert import array_to_image_fields, info_fields
-from hbvs.robot.unicycle import integrate_unicycle
 from hbvs.sim.arena import arena_scene
 from hbvs.sim.build import build_camera, build_scene
 from hbvs.sim.render import Renderer, SensorEffects

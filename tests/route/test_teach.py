@@ -54,7 +54,7 @@ class ExactRegistrar:
 
 
 def _steps(n, v=0.05, w=0.0, dt=0.1, start=None):
-    from hbvs.robot.unicycle import integrate_unicycle
+    from hbvs.core.unicycle import integrate_unicycle
 
     pose = Pose(0.0, -0.5, 0.0) if start is None else start
     for k in range(n):

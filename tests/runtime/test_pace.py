@@ -40,16 +40,24 @@ def _m(t, latency):
 
 
 def test_the_homing_law_slows_down_as_a_whole_for_the_dead_time():
-    p = FovHomingParams()
+    p = FovHomingParams(predict=False)  # the same pose in: the same geometry out
+    fastest = max(p.k_phi, p.k_v, p.endgame.creep_gain)
     fast, slow = FovHomingController(p, math.radians(60)), FovHomingController(p, math.radians(60))
     for k in range(6):
-        a = fast.update(_m(0.1 * k, 0.1))  # 10 Hz, one sample of delay: full speed
+        a = fast.update(_m(0.1 * k, 0.02))  # 10 Hz, a fraction of a sample old: full speed
         b = slow.update(_m(0.5 * k, 0.4))  # 2 Hz, 0.4 s old images
     assert fast.pace == 1.0
     dead = 0.4 + 0.25
-    assert slow.pace == pytest.approx(p.dead_time_gain / (dead * p.k_phi))
+    assert slow.pace == pytest.approx(p.dead_time_gain / (dead * fastest))
     # the same geometry, slower: the command's curvature is kept
     assert b.v == pytest.approx(slow.pace * a.v) and b.w == pytest.approx(slow.pace * a.w)
+    # predicting the pose takes most of the latency out of the dead time: a faster pace
+    p = FovHomingParams()
+    slow = FovHomingController(p, math.radians(60))
+    for k in range(6):
+        slow.update(_m(0.5 * k, 0.4))
+    dead = p.prediction_residual * 0.4 + 0.25
+    assert slow.pace == pytest.approx(p.dead_time_gain / (dead * fastest))
 
 
 @pytest.mark.parametrize("rate", [10.0, 2.0])
@@ -64,3 +72,18 @@ def test_a_slow_sampled_loop_homes_without_shaking(tmp_path, rate):
     w = np.array(read_log(tmp_path / "log.csv")["w"], float)[-40:]
     signs = np.sign(w[np.abs(w) > 1e-6])
     assert np.sum(np.diff(signs) != 0) <= 6
+
+
+def test_a_slow_loop_says_so_when_its_time_runs_out():
+    from hbvs.runtime.pace import Pace
+
+    slow = Pace()
+    for k in range(10):
+        slow.step(0.6 * k, 0.7)  # 1.7 Hz, 0.7 s old images, of 10 Hz configured
+    text = slow.slowness(10.0)
+    assert "slow loop (1.7 Hz of the 10 configured, images 0.7 s old)" in text
+    assert "--duration" in text
+    fast = Pace()
+    for k in range(10):
+        fast.step(0.1 * k, 0.1)
+    assert fast.slowness(10.0) == ""

@@ -83,3 +83,17 @@ def test_a_loop_below_the_minimum_rate_stops_the_robot_and_says_so(tmp_path, wor
     summary, _, speed = _session(world, tmp_path, config, lambda e: Sleepy(e, low=0.4, high=0.45))
     assert summary["stop_reason"] == "too slow" and "below the minimum 4 Hz" in summary["message"]
     assert speed == (0, 0)
+
+
+@pytest.mark.slow
+def test_sift_on_every_frame_of_a_busy_machine_reaches_the_target_within_the_default_time(
+    tmp_path, world
+):
+    # the case: [vision] frontend = "features" at about 2 Hz with 0.6 s old images ended
+    # "time limit" 1.8 mm away after 60 s (the settles counted in frames); the default time limit
+    config = resolve_config(overrides={"vision": {"frontend": "features"}})
+    summary, final, speed = _session(world, tmp_path, config, Sleepy)
+    assert speed == (0, 0)
+    assert summary["stop_reason"] == "converged", summary["message"]
+    assert math.hypot(final.x, final.z) <= 0.005 and abs(math.degrees(final.phi)) <= 0.3
+    assert summary["achieved_rate_hz"] < 2.6

@@ -233,9 +233,7 @@ def repeat_on_robot(
         registrar, views = _key_views(route, camera, config)
         progress = RouteProgress()
         resolution = config.robot.resolution()
-        follower = make_follower(
-            route, config.controller, config.route.follow, camera, resolution, progress
-        )
+        follower = make_follower(route, config, camera, resolution, progress)
         run_dir = stack.enter_context(
             claim_run_dir(plan.out, "repeat", plan.overwrite, **plan.reads)
         )

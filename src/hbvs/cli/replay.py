@@ -112,7 +112,9 @@ def run(args: argparse.Namespace) -> int:
             summary = run_session(
                 config,
                 sensor,
-                make_controller(config.controller, camera, config.robot.resolution()),
+                make_controller(
+                    config.controller, camera, config.robot.resolution(), config.robot.drive().limit
+                ),
                 DryRunDrive(config.robot.drive()),
                 out,
                 realtime=False,

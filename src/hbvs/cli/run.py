@@ -94,7 +94,9 @@ def run(args: argparse.Namespace) -> int:
         if not args.json and sys.stderr.isatty():
             observers.append(StatusLine())
         source = open_run_camera(args, stack, ros2, drive, link, ros2_source)
-        controller = make_controller(config.controller, camera, config.robot.resolution())
+        controller = make_controller(
+            config.controller, camera, config.robot.resolution(), config.robot.drive().limit
+        )
         summary = run_session(
             config,
             CameraSensor(source, estimator),

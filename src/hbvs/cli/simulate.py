@@ -78,7 +78,7 @@ def add_parser(sub: Any) -> None:
     )
     sim.add_argument(
         "--controller",
-        choices=["fov_homing", "improved", "seed"],
+        choices=["fov_homing", "improved", "seed", "polar"],
         help=f"fov_homing (alias improved) or the report's seed law "
         f"(default {default(ControllerConfig, 'name')})",
     )

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from enum import Enum, StrEnum
 from typing import Any, Generic, Protocol, TypeVar
@@ -63,6 +63,9 @@ class Command:
         """A zero-velocity command with a status and a reason."""
         return cls(0.0, 0.0, status, message, telemetry)
 
+
+#: A robot's wheel limit: ``(v, w)`` (m/s, rad/s) scaled so that no wheel exceeds its speed.
+WheelLimit = Callable[[float, float], tuple[float, float]]
 
 E = TypeVar("E", bound=Enum)
 

@@ -6,9 +6,10 @@ from typing import Literal
 
 from pydantic import Field
 
-from hbvs.control.base import Controller
+from hbvs.control.base import Controller, WheelLimit
 from hbvs.control.endgame import Resolution
 from hbvs.control.fov_homing import FovHomingController, FovHomingParams
+from hbvs.control.polar import PolarController, PolarParams
 from hbvs.control.search import SearchParams, with_search
 from hbvs.control.seed import SeedController, SeedParams
 from hbvs.core.camera import Camera
@@ -19,11 +20,14 @@ from hbvs.core.params import Params
 class ControllerConfig(Params):
     """Which controller, and its parameters."""
 
-    name: Literal["fov_homing", "seed", "improved"] = Field(
-        "fov_homing", description="fov_homing (recommended; alias improved) or the report's seed"
+    name: Literal["fov_homing", "seed", "improved", "polar"] = Field(
+        "fov_homing",
+        description="fov_homing (recommended; alias improved), the report's seed, or the classic "
+        "polar law of Aicardi et al. (1995)",
     )
     seed: SeedParams = SeedParams()
     fov_homing: FovHomingParams = FovHomingParams()
+    polar: PolarParams = PolarParams()
     search: SearchParams = SearchParams()
 
     @property
@@ -34,19 +38,30 @@ class ControllerConfig(Params):
     @property
     def wall_distance_estimate_m(self) -> float:
         """``d_hat`` of the controller in use: it scales pose estimates into metres."""
-        params = self.seed if self.resolved == "seed" else self.fov_homing
+        params: SeedParams | FovHomingParams | PolarParams = self.fov_homing
+        if self.resolved == "seed":
+            params = self.seed
+        elif self.resolved == "polar":
+            params = self.polar
         return params.wall_distance_estimate_m
 
 
 def make_controller(
-    config: ControllerConfig, camera: Camera, resolution: Resolution | None = None
+    config: ControllerConfig,
+    camera: Camera,
+    resolution: Resolution | None = None,
+    limit: WheelLimit | None = None,
 ) -> Controller:
-    """The controller ``config.name`` names, for this camera and the wheels' resolution."""
+    """The controller ``config.name`` names, for this camera, the wheels' resolution and, where
+    known, the wheels' limit (which the homing controller's own commands then keep).
+    """
     name = config.resolved
     if name == "seed":
         seed = SeedController(config.seed, camera.alpha_x)
         return with_search(seed, config.search, True, camera.hfov)
     if name == "fov_homing":
-        inner = FovHomingController(config.fov_homing, camera.hfov, resolution)
+        inner = FovHomingController(config.fov_homing, camera.hfov, resolution, limit)
         return with_search(inner, config.search, False, camera.hfov)
+    if name == "polar":
+        return with_search(PolarController(config.polar, limit), config.search, False, camera.hfov)
     raise ConfigError(f"unknown controller {name!r}")

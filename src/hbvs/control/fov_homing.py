@@ -39,8 +39,9 @@ from typing import Any
 
 from pydantic import Field
 
-from hbvs.control.base import Command, Status
-from hbvs.control.endgame import Endgame, EndgameParams, Outcome, Resolution
+from hbvs.control.base import Command, Status, WheelLimit
+from hbvs.control.endgame import Endgame, EndgameParams, Outcome, Resolution, reverse_distance
+from hbvs.control.predict import CommandHistory
 from hbvs.control.telemetry import PHASE_CODES, Phase
 from hbvs.core.geometry import ScaledPose, target_bearing, wrap_angle
 from hbvs.core.measurement import Measurement
@@ -53,25 +54,45 @@ class FovHomingParams(Params):
     wall_distance_estimate_m: float = Field(
         0.5, gt=0, le=100, description="d_hat: scales the estimated pose into metres"
     )
-    v_max_m_s: float = Field(0.06, gt=0, le=10, description="largest forward or reverse speed")
-    w_max_rad_s: float = Field(1.0, gt=0, le=100, description="largest turn rate")
-    k_v: float = Field(0.6, gt=0, le=1000, description="speed per metre still to go, 1/s")
-    k_phi: float = Field(2.0, gt=0, le=1000, description="heading gain, 1/s")
+    v_max_m_s: float = Field(
+        0.13,
+        gt=0,
+        le=10,
+        description="largest forward or reverse speed (the wheels may allow less)",
+    )
+    w_max_rad_s: float = Field(3.0, gt=0, le=100, description="largest turn rate")
+    k_v: float = Field(4.0, gt=0, le=1000, description="speed per metre still to go, 1/s")
+    k_phi: float = Field(4.0, gt=0, le=1000, description="heading gain, 1/s")
     dead_time_gain: float = Field(
         0.35,
         gt=0,
         le=10,
-        description="gains are capped at this / (latency + period / 2): stable on a slow loop",
+        description="gains are capped at this / (dead time): stable on a slow loop",
+    )
+    predict: bool = Field(
+        True,
+        description="act on the pose predicted for when the command takes effect, from the "
+        "commands sent since the image (dead-time compensation)",
+    )
+    prediction_residual: float = Field(
+        0.25,
+        ge=0,
+        le=1,
+        description="share of the latency the prediction is taken not to remove (slip, lag, "
+        "jitter): the dead time the gains are capped for",
     )
     lookahead_ratio: float = Field(
-        0.5, gt=0, lt=1, description="c in L = c |z|: below 1 the heading vanishes with z"
+        0.3, gt=0, lt=1, description="c in L = c |z|: below 1 the heading vanishes with z"
     )
     lookahead_min_m: float = Field(0.05, gt=0, le=10, description="L never shorter than this")
     fov_margin_deg: float = Field(
-        8.0, ge=0, le=85, description="keep the target this far inside it"
+        5.0, ge=0, le=85, description="keep the target this far inside it"
     )
     lateral_tol_m: float = Field(
-        0.004, gt=0, le=1, description="|x| within which the first approach ends driving straight"
+        0.0006,
+        gt=0,
+        le=1,
+        description="|x| within twice which the first approach ends driving straight",
     )
     arrive_m: float = Field(0.002, gt=0, le=1, description="|z| below which an approach ends")
     position_tol_m: float = Field(
@@ -94,17 +115,28 @@ class FovHomingController:
         The camera's horizontal field of view, radians.
     resolution : Resolution, optional
         The smallest pose change the robot's wheels can make (none: a continuous drive).
+    limit : callable, optional
+        The wheels' limit, ``(v, w) -> (v, w)`` (e.g. :meth:`hbvs.robot.diffdrive.DiffDrive.limit`):
+        every command is scaled to it here, so that the commands the prediction integrates are
+        the ones the wheels carry out (none: the commands are the law's, and the drive may
+        scale them).
     """
 
     name = "fov_homing"
     telemetry_fields = ("phase", "x_hat_m", "z_hat_m", "phi_d_deg", "target_bearing_deg")
 
     def __init__(
-        self, params: FovHomingParams, hfov: float, resolution: Resolution | None = None
+        self,
+        params: FovHomingParams,
+        hfov: float,
+        resolution: Resolution | None = None,
+        limit: WheelLimit | None = None,
     ) -> None:
         self.params = params
         self.hfov = hfov
         self.resolution = resolution or Resolution()
+        self.limit = limit
+        self.history = CommandHistory()
         self.reset()
 
     def reset(self) -> None:
@@ -115,6 +147,7 @@ class FovHomingController:
         self._moved = False
         self.reversals = 0
         self._back = 0.0  # how far behind the target a reverse goes: set by each reversal
+        self._early = False  # whether the reverse under way began before the target's depth
         self._fine = False
         self._final = Command.stop(Status.CONVERGED, "")
         self._t_prev: float | None = None
@@ -122,6 +155,7 @@ class FovHomingController:
         self._k_phi, self._k_v = p.k_phi, p.k_v
         self._v_max, self._w_max = p.v_max_m_s, p.w_max_rad_s
         self.pace = 1.0  # 1: full speed; below 1 the whole law runs slower (a slow loop)
+        self.history.clear()
         self.endgame = Endgame(
             p.endgame,
             self.resolution,
@@ -153,6 +187,28 @@ class FovHomingController:
         """Bearing (radians, positive to the right) of the target centre in the current view."""
         return target_bearing(pose)
 
+    def _half_band(self) -> float:
+        """Half the field of view less its margin, radians (at least a degree)."""
+        return max(math.radians(1.0), self.hfov / 2 - math.radians(self.params.fov_margin_deg))
+
+    def _out_of_reach(self, x: float, z: float) -> bool:
+        """Whether the approach cannot remove the lateral error ``x`` before the target's depth
+        (metres): even a straight line at the widest heading that keeps the target in view
+        would end beside it, by more than a shift fixes. Backing up first is then shorter.
+        """
+        p = self.params
+        ahead = abs(min(z, 0.0))
+        return abs(x) > max(p.endgame.shift_max_m, ahead * math.tan(self._half_band()))
+
+    def _within_reach(self, x: float, z: float) -> bool:
+        """Whether an early reverse (see :meth:`_out_of_reach`) has backed up far enough: the
+        lateral error is now within four fifths of what the widest heading removes on the way in.
+        """
+        if not self._early:
+            return False
+        reach = 0.8 * abs(min(z, 0.0)) * math.tan(self._half_band())
+        return abs(x) <= reach and -z >= self.params.endgame.back_min_m
+
     def heading_band(self, pose: ScaledPose) -> tuple[float, float]:
         """Headings (radians) that keep the target centre inside the field of view's margin."""
         p = self.params
@@ -165,16 +221,28 @@ class FovHomingController:
 
     def update(self, measurement: Measurement) -> Command:
         """One step of the controller."""
-        m = measurement
+        command = self._update(measurement)
+        if self.limit is not None and (command.v or command.w):
+            v, w = self.limit(command.v, command.w)
+            command = Command(v, w, command.status, command.message, command.telemetry)
+        # the wheels carry it out from when it arrives there
+        start = measurement.t + max(0.0, measurement.latency_s)
+        self.history.record(start, command.v, command.w)
+        return command
+
+    def _update(self, m: Measurement) -> Command:
         if self.phase is Phase.DONE:  # the run has ended: it stays ended
             return self._final
         self._schedule(m)
         if not m.valid or m.pose_scaled is None:
             return Command.stop(Status.HOLD, m.reason or "no pose estimate")
         p = self.params
-        pose = m.pose_scaled
         d = p.wall_distance_estimate_m
-        x, z, phi = pose.x_over_d * d, pose.z_over_d * d, pose.phi
+        now = m.pose_scaled.in_metres(d)
+        if p.predict:
+            now = self.history.predict(now, m.t, m.latency_s)
+        x, z, phi = now.x, now.z, now.phi
+        pose = ScaledPose(x / d, z / d, phi)
         telemetry = {
             "x_hat_m": x,
             "z_hat_m": z,
@@ -184,19 +252,25 @@ class FovHomingController:
             self._started = True
             if math.hypot(x, z) <= p.position_tol_m and abs(math.degrees(phi)) <= p.heading_tol_deg:
                 self.endgame.start(moving=False)
-        if self.phase is Phase.APPROACH and z > -p.arrive_m:
+        if self.phase is Phase.APPROACH and not self.endgame.active and self._out_of_reach(x, z):
+            self.phase = Phase.REVERSE  # back up now, not after driving to the target's depth
+            self.reversals += 1
+            half = self._half_band()
+            self._back = max(reverse_distance(x, p.endgame), 2.0 * abs(x) / math.tan(half))
+            self._early = True
+        elif self.phase is Phase.APPROACH and z > -p.arrive_m:
             self.endgame.start(moving=self._moved)
-        elif self.phase is Phase.REVERSE and z <= -self._back:
+        elif self.phase is Phase.REVERSE and (z <= -self._back or self._within_reach(x, z)):
             self.phase = Phase.APPROACH
         if self.endgame.active:
             done = self._endgame(m.t, x, z, phi, telemetry)
             if done is not None:
                 return done
-        phi_d, v = self._drive(pose, x, z, phi)
+        phi_d, v, rate = self._drive(pose, x, z, phi)
         err = float(wrap_angle(phi_d - phi))
         if phi_d == 0.0 and abs(err) <= math.radians(p.heading_tol_deg) / 2 and not self._fine:
             err = 0.0  # dead band: no dithering on heading noise once aligned
-        w = max(-self._w_max, min(self._w_max, self._k_phi * err))
+        w = max(-self._w_max, min(self._w_max, rate + self._k_phi * err))
         return self._command(v, w, phi_d, telemetry)
 
     def _schedule(self, m: Measurement) -> None:
@@ -212,7 +286,8 @@ class FovHomingController:
             self._periods.append(m.t - self._t_prev)
         self._t_prev = m.t
         period = sorted(self._periods)[len(self._periods) // 2] if self._periods else 0.0
-        dead = max(0.0, m.latency_s) + 0.5 * period
+        latency = max(0.0, m.latency_s)
+        dead = (p.prediction_residual * latency if p.predict else latency) + 0.5 * period
         fastest = max(p.k_phi, p.k_v, p.endgame.creep_gain)
         self.pace = min(1.0, p.dead_time_gain / (dead * fastest)) if dead > 0 else 1.0
         self._k_phi, self._k_v = self.pace * p.k_phi, self.pace * p.k_v
@@ -252,6 +327,7 @@ class FovHomingController:
             self.phase = Phase.REVERSE
             self.reversals += 1
             self._back = max(step.back_m, self.params.arrive_m * 4)
+            self._early = False
             return None
         if step.outcome is Outcome.APPROACH:
             self.phase = Phase.APPROACH
@@ -259,17 +335,25 @@ class FovHomingController:
         self.phase = Phase(step.move.value)
         return self._command(step.v, step.w, math.nan, telemetry)
 
-    def _drive(self, pose: ScaledPose, x: float, z: float, phi: float) -> tuple[float, float]:
-        """Desired heading (radians) and speed (m/s) of the approach or the reverse."""
+    def _drive(
+        self, pose: ScaledPose, x: float, z: float, phi: float
+    ) -> tuple[float, float, float]:
+        """Desired heading (radians), speed (m/s) and the rate at which that heading changes
+        as the robot drives at that speed (rad/s: the turn's feed-forward) of the approach or
+        the reverse.
+        """
         p = self.params
         lmin = p.endgame.fine_lookahead_min_m if self._fine else p.lookahead_min_m
         lateral_ok = self.endgame.tolerances()[0] if self._fine else p.lateral_tol_m
         if self.phase is Phase.REVERSE:
             back = self._back
-            look = max(lmin, p.lookahead_ratio * max(abs(z), back))
+            reach = max(abs(z), back)
+            look = max(lmin, p.lookahead_ratio * reach)
             phi_d = -math.atan2(x, look)
             # back to z = -back: from behind the target (z < 0) or from past it (z > 0)
             v = -min(self._v_max, self._k_v * (back + z) + 0.2 * self._v_max)
+            grows = p.lookahead_ratio * reach > lmin and abs(z) > back
+            sign = -1.0
         else:
             look = max(lmin, p.lookahead_ratio * abs(z))
             # on the axis (within the tolerance) the last stretch is driven straight: steering on
@@ -277,10 +361,19 @@ class FovHomingController:
             on_axis = abs(x) <= lateral_ok / 2 and abs(z) < lmin
             phi_d = 0.0 if on_axis else math.atan2(x, look)
             v = min(self._v_max, self._k_v * max(0.0, -z))
+            grows, sign = p.lookahead_ratio * abs(z) > lmin, 1.0
         lo, hi = self.heading_band(pose)
+        clamped = not lo <= phi_d <= hi
         phi_d = min(max(phi_d, lo), hi)
         # target well outside the band: turn towards it before driving on
         slack = math.radians(p.fov_margin_deg) / 2
         if not lo - slack <= phi <= hi + slack:
             v = 0.0
-        return phi_d, v
+        rate = 0.0
+        if phi_d != 0.0 and not clamped:
+            # d/dt atan2(x, L) with xdot = -sin(phi) v and, while L = c |z| (z < 0 ahead, the
+            # reverse's |z| > back behind), Ldot = -c cos(phi) v
+            x_dot = -math.sin(phi) * v
+            look_dot = -p.lookahead_ratio * math.cos(phi) * v if grows else 0.0
+            rate = sign * (look * x_dot - x * look_dot) / (x * x + look * look)
+        return phi_d, v, rate

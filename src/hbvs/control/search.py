@@ -41,8 +41,22 @@ class SearchParams(Params):
     seed_too: bool = Field(
         False, description="also wrap the report's seed law (off: it stays faithful)"
     )
-    wait_s: float = Field(1.0, ge=0, le=60, description="hold still this long before searching")
-    rate_rad_s: float = Field(0.5, gt=0, le=10, description="turn rate of the search")
+    wait_s: float = Field(
+        1.0, ge=0, le=60, description="hold still this long before searching for a lost target"
+    )
+    start_wait_s: float = Field(
+        0.3,
+        ge=0,
+        le=60,
+        description="at the start, with nothing seen yet: hold still this long before searching",
+    )
+    rate_rad_s: float = Field(
+        2.0,
+        gt=0,
+        le=10,
+        description="turn rate of the search, at most a quarter of the field of view per dead "
+        "time (latency plus period)",
+    )
     default_direction: Literal["left", "right"] = Field(
         "left", description="which way to turn without a last sighting"
     )
@@ -148,7 +162,7 @@ class SearchingController:
                 return self._tag(self.inner.update(m))
             if self._lost_since is None:
                 self._lost_since = m.t
-            if m.t - self._lost_since < self.params.wait_s:
+            if m.t - self._lost_since < self._wait():
                 self.mode = Mode.WAITING
                 return self._tag(self.inner.update(m))
             self._start_search(m.t)
@@ -167,7 +181,7 @@ class SearchingController:
             if self.searches == 0:  # not found yet at the start: wait, then search
                 self.mode = Mode.WAITING
                 self._lost_since = self._lost_since if self._lost_since is not None else m.t
-                if m.t - self._lost_since < self.params.wait_s:
+                if m.t - self._lost_since < self._wait():
                     return self._tag(Command.stop(Status.HOLD, m.reason or "confirming"))
                 self._start_search(m.t)
             self.mode = Mode.SEARCHING
@@ -180,6 +194,12 @@ class SearchingController:
         return self._turn(m)
 
     # --- the pieces ---------------------------------------------------------------------------
+
+    def _wait(self) -> float:
+        """How long to hold still before a search (s): a target once seen may come back (an
+        occluder, a dropped frame); at the start nothing has vanished, so the wait is short.
+        """
+        return self.params.wait_s if self._acquired else self.params.start_wait_s
 
     def _start_search(self, t: float) -> None:
         self.mode = Mode.SEARCHING

@@ -51,6 +51,12 @@ class SimOutcome:
     steps_out_of_view, steps_without_measurement : int or None
         Steps with the target's centre out of the camera's view, and steps the controller held
         for want of a measurement (``None`` where nobody counted).
+    path_m, turn_rad : float or None
+        Distance the wheels drove (metres) and their total turning (radians), ``None`` where
+        nobody counted.
+    limit_s : float or None
+        The quickest rotate-straight-rotate homing from the start at the wheel limit, seconds
+        (:func:`~hbvs.robot.diffdrive.quickest_homing_s`): the run's time is judged against it.
     """
 
     fidelity: str
@@ -64,6 +70,9 @@ class SimOutcome:
     steps_per_s: float | None
     steps_out_of_view: int | None = None
     steps_without_measurement: int | None = None
+    path_m: float | None = None
+    turn_rad: float | None = None
+    limit_s: float | None = None
 
     @property
     def target_in_view(self) -> bool | None:
@@ -89,6 +98,11 @@ class SimOutcome:
             out["target_in_view"] = self.target_in_view
             out["steps_out_of_view"] = self.steps_out_of_view
             out["steps_without_measurement"] = self.steps_without_measurement
+        if self.path_m is not None:
+            out["path_m"] = self.path_m
+            out["turn_rad"] = self.turn_rad
+        if self.limit_s is not None:
+            out["limit_s"] = self.limit_s
         return out
 
 

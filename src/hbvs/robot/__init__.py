@@ -1,6 +1,5 @@
-"""Robot side: the unicycle model, differential-drive geometry and limits, drives."""
+"""Robot side: differential-drive geometry and limits, drives, and the robots' links."""
 
 from hbvs.robot.diffdrive import DiffDrive
-from hbvs.robot.unicycle import integrate_unicycle
 
-__all__ = ["DiffDrive", "integrate_unicycle"]
+__all__ = ["DiffDrive"]

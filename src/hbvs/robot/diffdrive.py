@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 from hbvs.core.errors import ConfigError
+from hbvs.core.geometry import wrap_angle
 
 
 @dataclass(frozen=True)
@@ -114,3 +115,41 @@ class DiffDrive:
         if over > 1.0:  # rounding put a wheel a hair over its limit
             v, w = v / over, w / over
         return v, w
+
+
+def quickest_homing_s(x_m: float, z_m: float, phi_rad: float, drive: DiffDrive) -> float:
+    """Time of the quickest rotate-straight-rotate path from a pose to the target, seconds.
+
+    The robot turns in place toward the target, drives straight to it and turns back to zero
+    heading, each at the wheel limit (``drive.max_wheel_speed`` on the straight, both wheels
+    at it in opposite directions on the turns: ``2 v_wheel / axle``), forward or backward,
+    whichever is quicker. Accelerations are not modelled (the wheels' speed is set at once),
+    so this is the physical limit of a kinematic unicycle for this kind of path.
+
+    Parameters
+    ----------
+    x_m, z_m : float
+        Start position in the target frame (``x`` right, ``z`` along the target's optical
+        axis), metres.
+    phi_rad : float
+        Start heading, radians, left turn positive (moving forward changes the position by
+        ``(-sin phi, cos phi)`` per metre).
+    drive : DiffDrive
+        The robot's wheels and their limit.
+
+    Returns
+    -------
+    float
+        Seconds: distance / wheel speed plus total turning / turn rate at the limit.
+    """
+    v = drive.max_wheel_speed
+    w = 2.0 * v / drive.axle_m
+    distance = math.hypot(x_m, z_m)
+    if distance == 0.0:
+        return abs(wrap_angle(phi_rad)) / w
+    towards = math.atan2(x_m, -z_m)  # the heading that drives forward onto the target
+    best = math.inf
+    for heading in (towards, wrap_angle(towards + math.pi)):  # forward, or backward
+        turning = abs(wrap_angle(heading - phi_rad)) + abs(wrap_angle(heading))
+        best = min(best, distance / v + turning / w)
+    return best

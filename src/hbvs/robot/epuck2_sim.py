@@ -25,6 +25,7 @@ import cv2
 import numpy as np
 
 from hbvs.core.geometry import Pose
+from hbvs.core.unicycle import integrate_unicycle
 from hbvs.robot.diffdrive import DiffDrive
 from hbvs.robot.epuck2_packets import (
     COMMAND_BYTES,
@@ -42,7 +43,6 @@ from hbvs.robot.epuck2_packets import (
     sensors_bytes,
 )
 from hbvs.robot.epuck_sim import rgb565_bytes
-from hbvs.robot.unicycle import integrate_unicycle
 
 Fault = Literal["close", "stall", "garbage", "short"]
 

@@ -18,8 +18,8 @@ import cv2
 import numpy as np
 
 from hbvs.core.geometry import Pose
+from hbvs.core.unicycle import integrate_unicycle
 from hbvs.robot.diffdrive import DiffDrive
-from hbvs.robot.unicycle import integrate_unicycle
 
 WELCOME = (
     b"\x0c\x07WELCOME to the SerCom protocol on e-Puck\r\n"

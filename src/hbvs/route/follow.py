@@ -28,15 +28,16 @@ from typing import Any
 
 import numpy as np
 
+from hbvs.config.model import SimConfig
 from hbvs.config.route import FollowParams
 from hbvs.control.base import Command, Controller, Status
 from hbvs.control.endgame import Resolution
-from hbvs.control.factory import ControllerConfig, make_controller
+from hbvs.control.factory import make_controller
 from hbvs.core.camera import Camera
 from hbvs.core.errors import GeometryError
 from hbvs.core.geometry import Pose, ScaledPose, wrap_angle
 from hbvs.core.measurement import Measurement
-from hbvs.robot.unicycle import integrate_unicycle
+from hbvs.core.unicycle import integrate_unicycle
 from hbvs.route.folder import Route
 from hbvs.route.frame import POSE_FIELDS
 from hbvs.route.geometry import (
@@ -376,25 +377,18 @@ def _pose_telemetry(pose: Pose) -> dict[str, float]:
 
 def make_follower(
     route: Route,
-    controller: ControllerConfig,
-    params: FollowParams,
+    config: SimConfig,
     camera: Camera,
     resolution: Resolution | None,
     progress: RouteProgress,
 ) -> RouteFollower:
-    """The follower of ``route``, with ``fov_homing`` (the ``[controller]`` settings, its
-    ``d_hat`` the last key's plane distance) homing on the last key.
+    """The follower of ``route`` (``config``: its ``[route.follow]``, ``[controller]`` and
+    ``[robot]``); ``fov_homing`` (``d_hat``: the last key's plane) homes on the last key.
     """
-    last = route.keys[-1]
+    last, controller = route.keys[-1], config.controller
     d_home = 1.0 / float(np.linalg.norm(last.plane)) if last.plane is not None else 0.5
-    homing_config = controller.model_copy(
-        update={
-            "name": "fov_homing",
-            "fov_homing": controller.fov_homing.model_copy(
-                update={"wall_distance_estimate_m": d_home}
-            ),
-        }
-    )
-    homing = make_controller(homing_config, camera, resolution)
+    homing = controller.fov_homing.model_copy(update={"wall_distance_estimate_m": d_home})
+    homing_config = controller.model_copy(update={"name": "fov_homing", "fov_homing": homing})
+    inner = make_controller(homing_config, camera, resolution, config.robot.drive().limit)
     alpha = (float(camera.K[0, 0]), float(camera.K[1, 1]))
-    return RouteFollower(route, params, homing, progress, alpha, d_home)
+    return RouteFollower(route, config.route.follow, inner, progress, alpha, d_home)

@@ -21,7 +21,7 @@ import numpy as np
 
 from hbvs.core.errors import InputError
 from hbvs.core.geometry import Pose
-from hbvs.robot.unicycle import integrate_unicycle
+from hbvs.core.unicycle import integrate_unicycle
 
 
 def ros_to_route(x: float, y: float, yaw: float) -> Pose:

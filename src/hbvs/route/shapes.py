@@ -21,7 +21,7 @@ import numpy as np
 
 from hbvs.core.errors import ConfigError
 from hbvs.core.geometry import Pose
-from hbvs.robot.unicycle import integrate_unicycle
+from hbvs.core.unicycle import integrate_unicycle
 
 Piece = tuple[str, float] | tuple[str, float, float]
 

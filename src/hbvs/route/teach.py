@@ -32,7 +32,7 @@ from hbvs.config.route import KeyRule
 from hbvs.core.camera import Camera
 from hbvs.core.errors import GeometryError, InputError
 from hbvs.core.geometry import Pose, euclidean_homography, pixel_homography, wrap_angle
-from hbvs.robot.unicycle import integrate_unicycle
+from hbvs.core.unicycle import integrate_unicycle
 from hbvs.route.folder import KEYS_DIR, Key, Route, key_image_name, write_route
 from hbvs.route.geometry import (
     check_plane,

@@ -92,7 +92,10 @@ class HomingController:
         )
         self.estimator = make_estimator(target, self.camera, self.config.vision)
         self.controller = make_controller(
-            self.config.controller, self.camera, self.config.robot.resolution()
+            self.config.controller,
+            self.camera,
+            self.config.robot.resolution(),
+            self.config.robot.drive().limit,
         )
         self.robot = self.config.robot.drive()
         gap = self.config.loop.lost_timeout_s if max_gap_s is None else max_gap_s

@@ -330,6 +330,7 @@ def _step(s: _State, run: _Loop) -> RunResult | None:
     s.t = t = run.clock.now() - run.t0 if timing.realtime else s.k * dt
     if t > timing.duration_s + 1e-9:
         message = f"no convergence within {timing.duration_s:g} s"
+        message += s.pace.slowness(1.0 / dt) if timing.realtime else ""
         return RunResult(s.k, last_t, StopReason.TIME_LIMIT, message, s.command)
     t_sense = time.perf_counter()
     try:

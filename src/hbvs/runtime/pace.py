@@ -54,6 +54,25 @@ class Pace:
             "machine, lower the image size, or use the tracking front end"
         )
 
+    def slowness(self, rate_hz: float) -> str:
+        """What a slow loop did to the run, for the time limit's message (``""``: not slow).
+
+        A loop well below its configured ``rate_hz``, or whose images are older than a period,
+        makes the controller slow down for the dead time: its time limit then buys far less
+        motion than on a free machine, and the message says so.
+        """
+        achieved = self.summary()
+        rate, latency = achieved["achieved_rate_hz"], achieved["latency_median_s"]
+        if rate is None or latency is None:
+            return ""
+        if rate >= 0.6 * rate_hz and latency <= 1.5 / rate_hz:
+            return ""
+        return (
+            f" on a slow loop ({rate:.2g} Hz of the {rate_hz:g} configured, images "
+            f"{latency:.2g} s old): the controller slowed down for the dead time; allow more "
+            "time (--duration), or free the machine"
+        )
+
     def summary(self) -> dict[str, float | None]:
         """Achieved rate (from the median period) and latency (median, 90th percentile)."""
 

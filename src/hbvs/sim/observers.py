@@ -4,6 +4,7 @@ camera view beside the path.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from hbvs.config import SimConfig
@@ -39,6 +40,44 @@ class ViewWatch:
             self.out_of_view += 1
         if step.command.status is Status.HOLD:
             self.held += 1
+
+    def close(self) -> None:
+        """Nothing to do."""
+
+
+class Travel:
+    """How far the wheels took the robot: distance driven and total turning.
+
+    Each step's applied ``(v, w)`` holds until the next step, so the run's travel is the sum of
+    ``|v| dt`` and ``|w| dt`` over its steps (a kidnap, which no wheel drives, is not counted;
+    slip is: the wheels turned).
+
+    Attributes
+    ----------
+    path_m : float
+        Distance driven, forward and backward alike, metres.
+    turn_rad : float
+        Total turning, either way, radians.
+    """
+
+    def __init__(self) -> None:
+        self.path_m = 0.0
+        self.turn_rad = 0.0
+        self._last: tuple[float, float, float] | None = None
+
+    def start(self, run: RunInfo) -> None:
+        """Nothing to do."""
+
+    def step(self, step: Step) -> None:
+        """Add the travel since the last step."""
+        if self._last is not None:
+            t, v, w = self._last
+            dt = max(0.0, step.t - t)
+            self.path_m += abs(v) * dt
+            self.turn_rad += abs(w) * dt
+        v, w = step.applied
+        finite = math.isfinite(v) and math.isfinite(w)
+        self._last = (step.t, v, w) if finite else (step.t, 0.0, 0.0)
 
     def close(self) -> None:
         """Nothing to do."""

@@ -245,9 +245,7 @@ def repeat(
     resolution = config.robot.resolution() if config.robot.whole_steps else None
     follower: Controller
     if method == "hbvs":
-        follower = make_follower(
-            route, config.controller, config.route.follow, camera, resolution, progress_state
-        )
+        follower = make_follower(route, config, camera, resolution, progress_state)
     elif method in BASELINES:
         gain = config.route.follow.heading_gain if method == "heading" else 0.0
         follower = TaughtReplay(route, progress_state, float(camera.K[0, 0]), gain)

@@ -17,11 +17,12 @@ from hbvs.record.console import ProgressBar
 from hbvs.record.driver import Run, execute
 from hbvs.record.frames import ReplayRecording
 from hbvs.record.summary import RunSummary, SimOutcome, run_summary
+from hbvs.robot.diffdrive import quickest_homing_s
 from hbvs.runtime.loop import LoopTiming, RunResult
 from hbvs.runtime.step import Observer, RunInfo
 from hbvs.sim.build import build_camera, build_sensor, make_wall
 from hbvs.sim.faults import Kidnap, slip
-from hbvs.sim.observers import SimVideo, ViewWatch
+from hbvs.sim.observers import SimVideo, Travel, ViewWatch
 from hbvs.sim.world import BEHIND_CAMERA, SimDrive, World, visibility_problem
 
 
@@ -55,11 +56,15 @@ def summarise(
     controller: Controller,
     wall_s: float,
     watch: ViewWatch | None = None,
+    travel: Travel | None = None,
 ) -> RunSummary:
-    """The summary of a simulated run: the run's summary and the ground truth (and, with the
-    run's ``watch``, whether the target stayed in view).
+    """The summary of a simulated run: the run's summary and the ground truth (with the run's
+    ``watch``, whether the target stayed in view; with its ``travel``, how far it drove), and the
+    time the wheel limit allows from its start.
     """
     pos_err, head_err = pose_error(final)
+    start = config.start.pose()
+    limit = quickest_homing_s(start.x, start.z, start.phi, config.robot.drive())
     reached = pos_err <= config.success.position_m and head_err <= config.success.heading_deg
     sim = SimOutcome(
         fidelity=config.fidelity,
@@ -73,6 +78,9 @@ def summarise(
         steps_per_s=result.iterations / wall_s if wall_s > 0 else None,
         steps_out_of_view=watch.out_of_view if watch is not None else None,
         steps_without_measurement=watch.held if watch is not None else None,
+        path_m=travel.path_m if travel is not None else None,
+        turn_rad=travel.turn_rad if travel is not None else None,
+        limit_s=limit,
     )
     return run_summary(result, controller, config, wall_s, clock="sim", sim=sim)
 
@@ -114,14 +122,15 @@ def simulate(
     # the stop rule knows the wheels it drives: stepper wheels resolve whole steps, the
     # idealised continuous ones (the default) any move
     resolution = config.robot.resolution() if config.robot.whole_steps else None
-    controller = make_controller(config.controller, camera, resolution)
+    controller = make_controller(config.controller, camera, resolution, config.robot.drive().limit)
     kidnap = Kidnap.from_faults(config.faults)
     events = [kidnap] if kidnap is not None else []
     drive = SimDrive(
         world, config.robot.drive(), config.robot.whole_steps, events, slip(config.faults)
     )
     watch = ViewWatch(world)
-    shown: list[Observer] = [watch]
+    travel = Travel()
+    shown: list[Observer] = [watch, travel]
     if progress:
         shown.append(ProgressBar(f"simulate ({config.fidelity})"))
     if video is not None:
@@ -136,6 +145,6 @@ def simulate(
     run = Run(info, sensor, controller, drive, timing, out_dir, figures, shown)
 
     def finish(result: RunResult, wall_s: float) -> RunSummary:
-        return summarise(config, result, world.pose, controller, wall_s, watch)
+        return summarise(config, result, world.pose, controller, wall_s, watch, travel)
 
     return execute(run, finish)

@@ -12,8 +12,8 @@ from hbvs.core.camera import Camera
 from hbvs.core.errors import ConfigError
 from hbvs.core.geometry import Pose, homography_from_pose, plane_normal, rotation
 from hbvs.core.lifetime import Stopping
+from hbvs.core.unicycle import integrate_unicycle
 from hbvs.robot.diffdrive import DiffDrive
-from hbvs.robot.unicycle import integrate_unicycle
 
 
 @dataclass(frozen=True)

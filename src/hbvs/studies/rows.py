@@ -45,6 +45,10 @@ ROW_FIELDS = (
     "final_position_m",
     "final_heading_deg",
     "time_s",
+    "limit_s",
+    "time_ratio",
+    "path_m",
+    "turn_rad",
     "target_in_view",
     "steps_out_of_view",
     "target_lost",
@@ -90,6 +94,10 @@ def task_row(task: Task, s: RunSummary) -> dict[str, Any]:
         "final_position_m": truth.position_error_m,
         "final_heading_deg": truth.heading_error_deg,
         "time_s": s.end_time_s,
+        "limit_s": truth.limit_s,
+        "time_ratio": _ratio(s.end_time_s, truth.limit_s),
+        "path_m": truth.path_m,
+        "turn_rad": truth.turn_rad,
         "target_in_view": truth.target_in_view,
         "steps_out_of_view": truth.steps_out_of_view,
         "target_lost": s.stop_reason is StopReason.TARGET_LOST or not in_view,
@@ -101,6 +109,15 @@ def task_row(task: Task, s: RunSummary) -> dict[str, Any]:
         "wall_time_s": s.wall_time_s,
         "message": s.message,
     }
+
+
+def _ratio(time_s: float, limit_s: float | None) -> float | None:
+    """A run's time over the wheel limit's (``None`` where there is no limit, or it is zero:
+    a start at the target).
+    """
+    if limit_s is None or limit_s <= 0.0:
+        return None
+    return time_s / limit_s
 
 
 def failed_row(task: Task, reason: str, message: str) -> dict[str, Any]:
@@ -116,6 +133,10 @@ def failed_row(task: Task, reason: str, message: str) -> dict[str, Any]:
         "final_position_m": math.hypot(task.x_m, task.z_m),
         "final_heading_deg": abs(task.phi_deg),
         "time_s": 0.0,
+        "limit_s": None,
+        "time_ratio": None,
+        "path_m": 0.0,
+        "turn_rad": 0.0,
         "target_in_view": None,
         "steps_out_of_view": None,
         "target_lost": False,

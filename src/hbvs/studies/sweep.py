@@ -86,6 +86,10 @@ def inside_room(config: SimConfig, pose: Pose) -> bool:
     )
 
 
+#: The controllers a sweep can compare.
+CONTROLLER_NAMES = ("fov_homing", "improved", "seed", "polar", "polar_true")
+
+
 @dataclass(frozen=True)
 class Variant:
     """One controller setting to compare: a name and the configuration it changes."""
@@ -94,11 +98,16 @@ class Variant:
     overrides: dict[str, Any]
 
 
-def parse_variants(names: Sequence[str], epipoles: Sequence[str]) -> list[Variant]:
-    """Controllers (``seed``, ``fov_homing``, ``improved``) times epipole sources for the seed.
+def parse_variants(
+    names: Sequence[str], epipoles: Sequence[str], true_depth_m: float = 0.5
+) -> list[Variant]:
+    """Controllers (``seed``, ``fov_homing``, ``improved``, ``polar``, ``polar_true``) times
+    epipole sources for the seed.
 
     The seed needs epipoles, so it is run once per source (named ``seed:SOURCE``; the rig source
-    puts the rig on the wall); the homography-only controller is run once.
+    puts the rig on the wall); the homography-only controllers are run once each.
+    ``polar_true`` is the polar law with the wall's true distance ``true_depth_m`` as its
+    ``d_hat`` (the reference: ``polar`` keeps its configured estimate).
     """
     out: list[Variant] = []
     for name in names:
@@ -110,9 +119,14 @@ def parse_variants(names: Sequence[str], epipoles: Sequence[str]) -> list[Varian
                 out.append(Variant(f"seed:{src}", over))
         elif name in ("fov_homing", "improved"):
             out.append(Variant("fov_homing", {"controller": {"name": "fov_homing"}}))
+        elif name == "polar":
+            out.append(Variant("polar", {"controller": {"name": "polar"}}))
+        elif name == "polar_true":
+            depth = {"wall_distance_estimate_m": true_depth_m}
+            out.append(Variant(name, {"controller": {"name": "polar", "polar": depth}}))
         else:
             raise ConfigError(
-                f"unknown controller {name!r}; choose from fov_homing, improved, seed"
+                f"unknown controller {name!r}; choose from {', '.join(CONTROLLER_NAMES)}"
             )
     return out
 
@@ -224,6 +238,6 @@ def plan_sweep(
     if not starts:
         where = "has the target in view" if workspace.needs_view else "lies inside the room"
         raise ConfigError(f"no start pose of the workspace {where}")
-    variants = parse_variants(controllers, epipoles)
+    variants = parse_variants(controllers, epipoles, config.scene.wall_distance_m)
     base = config.model_dump(mode="json", exclude_none=True)
     return make_tasks(base, variants, starts, seeds, workspace.needs_view)

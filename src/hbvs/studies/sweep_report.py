@@ -20,9 +20,10 @@ def _stats(values: Sequence[float]) -> dict[str, float | None]:
 
 
 def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Per controller: runs, success rate, final errors and times (median, p90), target lost.
+    """Per controller: runs, success rate, final errors, times and their ratio to the wheel
+    limit, path and turning (median, p90), target lost.
 
-    Final errors are over all runs; times over the successful ones.
+    Final errors are over all runs; times, ratios, paths and turning over the successful ones.
     """
     out: dict[str, Any] = {}
     for name in dict.fromkeys(r["controller"] for r in rows):
@@ -34,6 +35,10 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
             "final_position_m": _stats([r["final_position_m"] for r in rs]),
             "final_heading_deg": _stats([r["final_heading_deg"] for r in rs]),
             "time_s": _stats([r["time_s"] for r in ok]),
+            "time_ratio": _stats(_present(ok, "time_ratio")),
+            "path_m": _stats(_present(ok, "path_m")),
+            "turn_rad": _stats(_present(ok, "turn_rad")),
+            "steps_out_of_view": _stats(_present(rs, "steps_out_of_view")),
             "target_lost": sum(bool(r["target_lost"]) for r in rs),
             "could_not_start": sum(r.get("stop_reason") == CANNOT_START for r in rs),
             "errors": sum(r.get("stop_reason") == RUN_ERROR for r in rs),
@@ -41,6 +46,12 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
             "search_time_s": _stats([float(r["search_time_s"]) for r in rs if _searched(r)]),
         }
     return {"controllers": out}
+
+
+def _present(rows: Sequence[dict[str, Any]], key: str) -> list[float]:
+    """The rows' values of ``key`` where there is one (older sweeps and failed rows have none)."""
+    values = (r.get(key) for r in rows)
+    return [float(v) for v in values if v is not None and v != ""]
 
 
 def _searched(row: dict[str, Any]) -> bool:
@@ -52,8 +63,8 @@ def table(summary: dict[str, Any]) -> str:
     """A plain-text comparison table."""
     head = (
         f"{'controller':22s} {'runs':>5s} {'success':>8s} {'pos med':>9s} {'pos p90':>9s} "
-        f"{'head med':>9s} {'head p90':>9s} {'t med':>7s} {'t p90':>7s} {'lost':>5s} "
-        f"{'searched':>8s}"
+        f"{'head med':>9s} {'head p90':>9s} {'t med':>7s} {'t p90':>7s} {'t/lim':>6s} "
+        f"{'p90':>6s} {'path':>6s} {'lost':>5s} {'searched':>8s}"
     )
     lines = [head, "-" * len(head)]
 
@@ -67,10 +78,21 @@ def table(summary: dict[str, Any]) -> str:
             f"{f(c['final_heading_deg']['median'], digits=3)} "
             f"{f(c['final_heading_deg']['p90'], digits=3)} "
             f"{f(c['time_s']['median'], 1, 7, 1)} {f(c['time_s']['p90'], 1, 7, 1)} "
+            f"{f(_get(c, 'time_ratio', 'median'), 1, 6, 2)} "
+            f"{f(_get(c, 'time_ratio', 'p90'), 1, 6, 2)} {f(_get(c, 'path_m', 'median'), 1, 6, 2)} "
             f"{c['target_lost']:5d} {c.get('searched', 0):8d}"
         )
-    lines.append("(positions in mm, headings in deg, times in s over the successful runs)")
+    lines.append(
+        "(positions in mm, headings in deg, times in s, t/lim: time over the wheel limit's, "
+        "path: median m driven; times, ratios and paths over the successful runs)"
+    )
     return "\n".join(lines)
+
+
+def _get(c: dict[str, Any], key: str, stat: str) -> float | None:
+    """A statistic of a summary's controller, ``None`` where an older summary lacks it."""
+    value = c.get(key)
+    return None if value is None else value[stat]
 
 
 def convergence_maps(
@@ -108,9 +130,10 @@ def convergence_maps(
     for name in dict.fromkeys(r["controller"] for r in rows):
         rs = [r for r in rows if r["controller"] == name]
         fig, axes = plt.subplots(
-            1, n_slices, figsize=(4.2 * n_slices, 4.4), sharey=True, squeeze=False
+            1, n_slices + 1, figsize=(4.2 * (n_slices + 1), 4.4), sharey=True, squeeze=False
         )
-        for i, ax in enumerate(axes[0]):
+        _draw_ratio(fig, axes[0][-1], rs, name)
+        for i, ax in enumerate(axes[0][:-1]):
             sel = [r for r, a in zip(rs, phis_of(rs), strict=True) if edges[i] <= a < edges[i + 1]]
             _draw_slice(fig, ax, sel, vmax)
             ax.plot(0, 0, "k*", ms=12)
@@ -120,7 +143,7 @@ def convergence_maps(
             ax.set_aspect("equal", adjustable="datalim")
         axes[0][0].set_ylabel("z (m)")
         legend: dict[str, Any] = {}
-        for ax in axes[0]:
+        for ax in axes[0][:-1]:
             for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
                 legend.setdefault(label, handle)
         if legend:
@@ -131,6 +154,33 @@ def convergence_maps(
         plt.close(fig)
         paths.append(path)
     return paths
+
+
+def _draw_ratio(fig: Any, ax: Any, rows: Sequence[dict[str, Any]], name: str) -> None:
+    """The map's last panel: each homed start, all headings, coloured by its time over the
+    wheel limit's (failed starts in grey).
+    """
+    timed = [r for r in rows if r["success"] and r.get("time_ratio") not in (None, "")]
+    if timed:
+        ratios = [float(r["time_ratio"]) for r in timed]
+        dots = ax.scatter(
+            [r["x_m"] for r in timed],
+            [r["z_m"] for r in timed],
+            c=ratios,
+            cmap="magma_r",
+            vmin=1.0,
+            vmax=max(3.0, float(np.percentile(ratios, 98))),
+            s=28,
+        )
+        fig.colorbar(dots, ax=ax, label="time / wheel limit")
+    bad = [r for r in rows if not r["success"]]
+    if bad:
+        ax.scatter([r["x_m"] for r in bad], [r["z_m"] for r in bad], c="0.6", marker="x", s=30)
+    ax.plot(0, 0, "k*", ms=12)
+    ax.set_title(f"{name}: time over the limit, all headings")
+    ax.set_xlabel("x (m)")
+    ax.grid(alpha=0.3)
+    ax.set_aspect("equal", adjustable="datalim")
 
 
 def _draw_slice(fig: Any, ax: Any, sel: Sequence[dict[str, Any]], vmax: float) -> None:

@@ -35,6 +35,8 @@ from hbvs.control.endgame.moves import (
     shift_plan,
     shift_segments,
     timed_drive,
+    timed_move,
+    timed_turn,
 )
 from hbvs.control.endgame.rule import (
     EndgameParams,
@@ -63,6 +65,8 @@ __all__ = [
     "shift_plan",
     "shift_segments",
     "timed_drive",
+    "timed_move",
+    "timed_turn",
     "tolerances",
     "verdict",
 ]

@@ -18,6 +18,7 @@ from hbvs.control.endgame.moves import (
     reverse_distance,
     shift_segments,
     timed_drive,
+    timed_turn,
 )
 from hbvs.control.endgame.rule import (
     EndgameParams,
@@ -115,8 +116,12 @@ class Endgame:
         self._window: list[tuple[float, float, float]] = []
         self._skip = 0
         self._plan: list[Segment] = []
-        self._deadline = 0.0
-        self._speed = 0.0
+        self._speed = 0.0  # of the move under way: m/s or rad/s, signed
+        self._left = 0.0  # of the move under way still to go: metres or radians, signed
+        self._sent = 0.0  # the rate commanded at the last step, acting since ``_t_last``
+        self._floor = 0.0  # the slowest rate the wheels make (a step a second)
+        self._t_last = 0.0
+        self._heading = 0.0  # where the plan's moves have turned the robot so far, radians
         self.active = False
 
     def schedule(self, pace: float, period_s: float, latency_s: float) -> None:
@@ -157,40 +162,22 @@ class Endgame:
         if self.move is Move.SETTLE:
             return self._settle(t, x, z, phi)
         segment = self._plan[0]
-        if t >= self._deadline:
+        # what the last command did: its rate for as long as it held (a late step counts
+        # in full, so that a loop's jitter does not add up over a move)
+        self._left -= self._sent * max(0.0, t - self._t_last)
+        self._t_last = t
+        if self._left * math.copysign(1.0, self._speed) <= 1e-12:
             return self._next(t, x, z, phi)
+        rate = self._speed
+        if self.pacing.period_s > 0.0:  # the last period covers just what is left
+            last = max(abs(self._left) / self.pacing.period_s, self._floor)
+            rate = math.copysign(min(abs(rate), last), rate)
+        self._sent = rate
         if segment.kind is Move.TURN:
-            return self._turn(t, x, z, phi, segment.heading)
-        # drive straight for the planned time: steering on estimates noisier than the drive's
-        # own heading drift would only dither
-        return Step(self._speed, 0.0, Move.DRIVE)
-
-    def _turn(self, t: float, x: float, z: float, phi: float, heading: float) -> Step:
-        """A turn in place to ``heading`` (radians), or the next segment once it is there."""
-        err = float(wrap_angle(heading - phi))
-        w_max = self.pacing.w_max
-        w = max(-w_max, min(w_max, self.pacing.k_phi * err))
-        res = self.resolution.heading_rad
-        if abs(err) <= self._turn_tolerance():
-            return self._next(t, x, z, phi)
-        if res > 0 and abs(err) < 4 * res:
-            # the last fraction of a degree: pivot on one wheel, whose single steps turn the
-            # robot by half as much as a step of both wheels in opposite directions; at least
-            # a step a second, which stepper wheels need to move at all
-            w = math.copysign(max(abs(w), res), w)
-            axle = self.resolution.position_m / res
-            return Step(0.5 * axle * abs(w), w, Move.TURN)
-        return Step(0.0, w, Move.TURN)
-
-    def _turn_tolerance(self) -> float:
-        """When a turn is done (radians): within the noise limit, or within twice one frame's
-        heading noise (closer, a turn only chases the noise), or half a wheel step.
-        """
-        tol_phi = self.tolerances()[2]
-        frame_noise = 0.0
-        if self.settled is not None:
-            frame_noise = self.settled.stderr[2] * math.sqrt(self.settled.frames)
-        return max(tol_phi, 2.0 * frame_noise, 0.5 * self.resolution.heading_rad)
+            return Step(0.0, rate, Move.TURN)
+        # drive straight: steering on estimates noisier than the drive's own heading drift
+        # would only dither
+        return Step(rate, 0.0, Move.DRIVE)
 
     def _next(self, t: float, x: float, z: float, phi: float) -> Step:
         """Start the plan's next segment (its first command is this step's), or settle again."""
@@ -202,13 +189,29 @@ class Endgame:
         return self.step(t, x, z, phi)
 
     def _begin(self, t: float) -> None:
+        """Start the plan's first segment at ``t``: a metered turn or drive.
+
+        Its rate is the timed move's (:func:`.moves.timed_turn`, :func:`.moves.timed_drive`);
+        :meth:`step` counts what each command did for as long as it held, and the move ends
+        when the amount is covered. A turn goes from the heading the plan has reached (the
+        settle's, then each turn's own) to the segment's; stepper wheels make it at a step a
+        second at least.
+        """
         seg = self._plan[0]
         self.move = seg.kind
         if seg.kind is Move.TURN:
-            self._deadline = t + 4.0 / self.pacing.k_phi + 2.0 / self.pacing.pace
-            return
-        floor = self.resolution.position_m  # stepper wheels: a step a second at least
-        self._speed, self._deadline = timed_drive(t, seg.distance, self.params, self.pacing, floor)
+            angle = float(wrap_angle(seg.heading - self._heading))
+            self._heading = seg.heading
+            floor = 2.0 * self.resolution.heading_rad  # a step of both wheels, opposite ways
+            self._speed, _ = timed_turn(t, angle, self.params, self.pacing, floor)
+            self._left = angle
+        else:
+            floor = self.resolution.position_m  # stepper wheels: a step a second at least
+            self._speed, _ = timed_drive(t, seg.distance, self.params, self.pacing, floor)
+            self._left = seg.distance
+        self._floor = floor
+        # a move of nothing (already there) ends at once
+        self._sent, self._t_last = 0.0, t
 
     def _settle(self, t: float, x: float, z: float, phi: float) -> Step:
         eg = self.params
@@ -253,6 +256,7 @@ class Endgame:
             self._plan = shift_segments(sx, sz, eg)
         else:  # creep: heading, then depth
             self._plan = creep_segments(sz, turn_first=abs(sphi) > self.tolerances()[2])
+        self._heading = sphi
         self._begin(t)
         return self.step(t, *settled.mean)  # the correction's first command is this step's
 

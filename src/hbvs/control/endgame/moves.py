@@ -1,9 +1,9 @@
 """The endgame's corrective moves: shifts, reverses and creeps, and how a timed drive is paced.
 
 A correction is a short plan of segments: turns in place to a heading, and straight drives of a
-length along it. Drives are short and slow: they are timed (dead reckoning on the wheels, which
-resolve a tenth of a millimetre), not steered on the pose estimate, whose per-frame noise is
-larger than the corrections.
+length along it. Both are timed (dead reckoning on the wheels, which resolve a tenth of a
+millimetre and a seventh of a degree), not steered on the pose estimate, whose per-frame noise
+is larger than the corrections: the settle after the plan measures what they did.
 """
 
 from __future__ import annotations
@@ -97,25 +97,57 @@ class Pacing:
     lag_frames: int = 0
 
 
+def timed_move(
+    t: float, amount: float, top: float, gain: float, pacing: Pacing, floor: float
+) -> tuple[float, float]:
+    """Rate (signed as ``amount``) and end time (s) of a timed move of ``amount`` from ``t``.
+
+    The rate is ``gain`` times the amount (a short move lasts ``1 / gain`` seconds) up to
+    ``top``, both slower on a slow loop (``pacing.pace``), never below ``floor`` per second
+    (stepper wheels need a step a second to move at all). On a loop of known period a command
+    holds for a whole period: the move lasts a whole number of periods, at the rate that covers
+    the amount exactly (slower, unless that falls below ``floor``).
+
+    Parameters
+    ----------
+    t : float
+        Start time, seconds.
+    amount : float
+        Metres of a drive or radians of a turn (negative: backward or clockwise).
+    top, gain, floor : float
+        Largest rate (per second), rate per unit still to go (1/s) and smallest rate.
+    pacing : Pacing
+        The loop's pace and period.
+    """
+    size = abs(amount)
+    rate = pacing.pace * min(top, gain * max(size, 1e-4))
+    rate = max(rate, floor)
+    period = pacing.period_s
+    if period <= 0.0:
+        return math.copysign(rate, amount), t + size / rate - 1e-6
+    periods = max(1, math.ceil(size / (rate * period) - 1e-9))
+    if size / (periods * period) < floor:
+        periods = max(1, math.floor(size / (floor * period)))
+    return math.copysign(size / (periods * period), amount), t + (periods - 0.5) * period
+
+
 def timed_drive(
     t: float, distance_m: float, params: EndgameParams, pacing: Pacing, step_m: float
 ) -> tuple[float, float]:
     """Speed (m/s, signed as ``distance_m``) and end time (s) of a drive starting at ``t``.
 
     A short drive goes at ``creep_gain`` times its length (about a second per millimetre), a
-    long one at ``speed_m_s``; both slower on a slow loop (``pacing.pace``), never below
-    ``step_m`` per second (stepper wheels need a step a second to move at all). On a loop of
-    known period a command holds for a whole period: the drive lasts a whole number of periods,
-    at the speed that covers the distance exactly (slower, unless that falls below a step a
-    second).
+    long one at ``speed_m_s``; see :func:`timed_move` (``step_m``: one wheel step, metres).
     """
-    distance = abs(distance_m)
-    speed = pacing.pace * min(params.speed_m_s, params.creep_gain * max(distance, 1e-4))
-    speed = max(speed, step_m)
-    period = pacing.period_s
-    if period <= 0.0:
-        return math.copysign(speed, distance_m), t + distance / speed - 1e-6
-    periods = max(1, math.ceil(distance / (speed * period) - 1e-9))
-    if distance / (periods * period) < step_m:
-        periods = max(1, math.floor(distance / (step_m * period)))
-    return math.copysign(distance / (periods * period), distance_m), t + (periods - 0.5) * period
+    return timed_move(t, distance_m, params.speed_m_s, params.creep_gain, pacing, step_m)
+
+
+def timed_turn(
+    t: float, angle_rad: float, params: EndgameParams, pacing: Pacing, step_rad: float
+) -> tuple[float, float]:
+    """Turn rate (rad/s, signed as ``angle_rad``) and end time (s) of a turn in place from ``t``.
+
+    At ``turn_gain`` times the angle, up to the paced turn-rate limit (``pacing.w_max``); see
+    :func:`timed_move` (``step_rad``: the turn of one step of both wheels, radians).
+    """
+    return timed_move(t, angle_rad, pacing.w_max / pacing.pace, params.turn_gain, pacing, step_rad)

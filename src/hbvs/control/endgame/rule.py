@@ -25,31 +25,43 @@ class EndgameParams(Params):
     :mod:`hbvs.control.endgame.moves`: ``shift_*`` the shift of a small lateral error,
     ``back_*`` the reverse of a larger one, ``creep_max_m`` the depth error beyond which a new
     approach starts instead of a creep, ``speed_m_s`` and ``creep_gain`` the timed drives
-    (speed ``min(speed_m_s, creep_gain * distance)``, m/s), ``max_corrections`` their budget.
+    (speed ``min(speed_m_s, creep_gain * distance)``, m/s), ``turn_gain`` the timed turns,
+    ``max_corrections`` their budget.
     """
 
-    settle_frames: int = Field(12, ge=3, le=200, description="pose estimates averaged at rest")
+    settle_frames: int = Field(6, ge=3, le=200, description="pose estimates averaged at rest")
     settle_skip: int = Field(
-        2, ge=0, le=20, description="frames ignored after stopping (command delay, stopping)"
+        0,
+        ge=0,
+        le=20,
+        description="frames ignored after stopping beyond those older than a period (with the "
+        "controller's prediction off: at least the command delay)",
     )
     confidence: float = Field(
         3.0, gt=0, le=10, description="standard errors a residual must exceed to be corrected"
     )
     position_floor_m: float = Field(
-        5e-5, ge=0, le=0.01, description="never correct a position residual below this"
+        2e-4, ge=0, le=0.01, description="never correct a position residual below this"
     )
     heading_floor_deg: float = Field(
-        0.005, ge=0, le=1, description="never correct a heading residual below this"
+        0.02, ge=0, le=1, description="never correct a heading residual below this"
     )
     max_corrections: int = Field(
         12, ge=0, le=100, description="corrective moves before the run stops where it is"
     )
     creep_gain: float = Field(
-        1.0,
+        4.0,
         gt=0,
         le=10,
         description="speed of a corrective drive per metre it has to go, 1/s, up to speed_m_s "
         "(a short drive lasts 1 / this); also slows a slow loop's pace",
+    )
+    turn_gain: float = Field(
+        5.0,
+        gt=0,
+        le=20,
+        description="turn rate of a corrective turn per radian it has to go, 1/s, up to the "
+        "controller's w_max (a short turn lasts 1 / this)",
     )
     creep_max_m: float = Field(
         0.01, gt=0, le=1, description="settled depth error beyond which a new approach starts"
@@ -62,7 +74,7 @@ class EndgameParams(Params):
     shift_per_lateral: float = Field(
         20.0, gt=0, le=1000, description="back-up of a shift per metre of lateral error"
     )
-    speed_m_s: float = Field(0.015, gt=0, le=1, description="top speed of corrective moves")
+    speed_m_s: float = Field(0.05, gt=0, le=1, description="top speed of corrective moves")
     back_min_m: float = Field(
         0.06,
         gt=0,

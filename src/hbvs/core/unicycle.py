@@ -1,4 +1,6 @@
-"""The unicycle motion model (4.3), integrated exactly over a sample period."""
+"""The unicycle motion model (4.3), integrated exactly over a sample period (pure geometry:
+the robots, the simulator and the controllers' predictions all move by it).
+"""
 
 from __future__ import annotations
 

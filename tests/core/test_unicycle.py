@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hbvs.core.geometry import Pose
-from hbvs.robot.unicycle import integrate_unicycle
+from hbvs.core.unicycle import integrate_unicycle
 
 
 def _euler(pose: Pose, v: float, w: float, dt: float, n: int) -> Pose:
