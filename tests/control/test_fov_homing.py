@@ -184,3 +184,19 @@ def test_homes_in_points_mode_with_the_target_in_view(tmp_path, start):
 def test_improved_is_an_alias():
     cfg = resolve_config(overrides={"fidelity": "model", "controller": {"name": "improved"}})
     assert simulate(cfg, None, figures=False)["controller"] == "fov_homing"
+
+
+def test_a_fast_run_on_stepper_wheels_stays_within_their_limit(tmp_path):
+    # near the wheel limit on the e-puck's whole steps: every step/s command an integer within
+    # 1000, and the run as quick as the issue asks (report's start: within 8 s)
+    cfg = resolve_config(overrides={"fidelity": "points", "robot": {"whole_steps": True}})
+    s = simulate(cfg, tmp_path, figures=False)
+    assert s["stop_reason"] == "converged" and s["reached_target"]
+    assert s["sim_time_s"] <= 8.0
+    log = read_log(tmp_path / "log.csv")
+    robot = DiffDrive()
+    v, w = np.array(log["v"], float), np.array(log["w"], float)
+    steps = np.array([robot.to_steps(a, b) for a, b in zip(v, w, strict=True)])
+    assert np.abs(steps).max() <= robot.max_steps_per_s + 1e-6
+    assert np.abs(steps).max() >= 0.9 * robot.max_steps_per_s  # it does drive near the limit
+    assert np.allclose(steps, np.round(steps), atol=1e-4)

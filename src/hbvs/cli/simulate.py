@@ -79,7 +79,7 @@ def add_parser(sub: Any) -> None:
     sim.add_argument(
         "--controller",
         choices=["fov_homing", "improved", "seed", "polar"],
-        help=f"fov_homing (alias improved) or the report's seed law "
+        help=f"fov_homing (alias improved), the report's seed law or the classic polar law "
         f"(default {default(ControllerConfig, 'name')})",
     )
     _seed_options(sim)
