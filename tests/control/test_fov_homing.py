@@ -10,6 +10,7 @@ import pytest
 from hbvs.config import resolve_config
 from hbvs.control.base import Status
 from hbvs.control.fov_homing import FovHomingController, FovHomingParams, Phase
+from hbvs.control.telemetry import PHASE_CODES
 from hbvs.core.geometry import ScaledPose
 from hbvs.core.measurement import Measurement
 from hbvs.record.runlog import read_log
@@ -175,8 +176,13 @@ def test_homes_in_points_mode_with_the_target_in_view(tmp_path, start):
     robot = DiffDrive()
     wheels = np.abs([robot.wheel_speeds(a, b) for a, b in zip(v, w, strict=True)])
     assert wheels.max() <= robot.max_wheel_speed + 1e-9  # the log's digits
-    # no oscillation at the end: over the last 40 steps v and w change sign only a few times
-    for u in (v[-40:], w[-40:]):
+    # no oscillation at the end: from the first settle on (the robot at the target's depth)
+    # v and w change sign only a few times (a shift turns one way and back, backs up and
+    # drives in)
+    phase = np.array([float(c) if c != "" else np.nan for c in log["phase"]])
+    first = int(np.argmax(phase == PHASE_CODES.code(Phase.SETTLE)))
+    assert first > 0
+    for u in (v[first:], w[first:]):
         signs = np.sign(u[np.abs(u) > 1e-6])
         assert np.sum(np.diff(signs) != 0) <= 4
 

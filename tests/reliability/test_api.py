@@ -195,8 +195,8 @@ def test_the_largest_gap_is_a_setting(view):
 
 @pytest.mark.slow
 def test_commands_are_limited_to_the_configured_wheels(view):
-    """A fast controller setting: the raw command exceeds the e-puck's wheels, update's does not,
-    and the curvature is the controller's."""
+    """A fast controller setting: the law's commands are scaled to the configured wheels (the
+    controller predicts its motion from them), and so is update's; the e-puck2's are faster."""
     fast = {
         "controller": {
             "fov_homing": {"v_max_m_s": 2.0, "w_max_rad_s": 20.0, "k_phi": 50.0},
@@ -206,9 +206,11 @@ def test_commands_are_limited_to_the_configured_wheels(view):
     ctl = _controller(fast)
     cmd = ctl.update(view, 0.0)
     raw = ctl.raw_command
-    assert not _within_limits(raw)
-    assert cmd.status is Status.RUNNING and _within_limits(cmd)
-    assert cmd.v * raw.w == pytest.approx(cmd.w * raw.v, abs=1e-12)
+    assert _within_limits(raw) and cmd.status is Status.RUNNING and _within_limits(cmd)
+    robot = DiffDrive()
+    assert max(abs(s) for s in robot.wheel_speeds(cmd.v, cmd.w)) == pytest.approx(
+        robot.max_wheel_speed
+    )  # at the limit, not below it
     e2 = _controller({**fast, "robot": {"max_steps_per_s": 1100.0}})
     assert abs(e2.update(view, 0.0).w) > abs(cmd.w)  # the e-puck2's wheels are faster
 

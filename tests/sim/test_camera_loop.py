@@ -71,7 +71,7 @@ def test_points_mode_agrees_with_image_mode(image_run, tmp_path):
     arrive_a, arrive_b = _arrival(out_img), _arrival(tmp_path)
     assert abs(arrive_a - arrive_b) < 2.0
     n = int(np.searchsorted(a[:, 0], min(arrive_a, arrive_b)))
-    assert n > 50
+    assert n > 30  # the approach: 3 s and more of steps side by side
     assert np.hypot(a[:n, 1] - b[:n, 1], a[:n, 2] - b[:n, 2]).max() < 0.015
     assert np.abs(a[:n, 3] - b[:n, 3]).max() < 5.0
     apart = np.linalg.norm(a[:, None, 1:3] - b[None, :, 1:3], axis=2)

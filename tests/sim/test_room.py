@@ -83,7 +83,7 @@ def test_starts_facing_away_search_then_home(tmp_path, start):
 @pytest.mark.slow
 def test_a_kidnapped_robot_searches_again_and_homes(tmp_path):
     # carried 20 cm to the side and turned away: the target is out of view
-    faults = {"kidnap_at_s": 6.0, "kidnap_move_m": (0.2, 0.0), "kidnap_turn_deg": 120.0}
+    faults = {"kidnap_at_s": 3.0, "kidnap_move_m": (0.2, 0.0), "kidnap_turn_deg": 120.0}
     s = _sim(tmp_path, (0.12, -0.40, 20.0), faults=faults)
     assert s["stop_reason"] == "converged" and s["reached_target"]
     assert s["searches"] == 1
@@ -95,14 +95,17 @@ def test_a_kidnapped_robot_searches_again_and_homes(tmp_path):
 
 @pytest.mark.slow
 def test_a_kidnap_that_keeps_the_target_in_view_needs_no_search(tmp_path):
-    faults = {"kidnap_at_s": 6.0, "kidnap_move_m": (0.2, 0.0), "kidnap_turn_deg": 60.0}
+    faults = {"kidnap_at_s": 3.0, "kidnap_move_m": (0.2, 0.0), "kidnap_turn_deg": 60.0}
     s = _sim(tmp_path, (0.12, -0.40, 20.0), faults=faults)
     assert s["stop_reason"] == "converged" and s["reached_target"]
+    assert s["searches"] == 0
+    x = np.array(read_log(tmp_path / "log.csv")["x_m"], float)
+    assert np.max(np.abs(np.diff(x))) > 0.15  # the kidnap happened, mid-run
 
 
 @pytest.mark.slow
 def test_an_occluder_for_two_seconds_is_recovered_from(tmp_path):
-    faults = {"occluder": (0.0, 0.0, 1.0, 1.0), "occluder_from_s": 5.0, "occluder_until_s": 7.0}
+    faults = {"occluder": (0.0, 0.0, 1.0, 1.0), "occluder_from_s": 2.0, "occluder_until_s": 4.0}
     s = _sim(tmp_path, (0.12, -0.40, 20.0), faults=faults, scene={"room": {"enabled": False}})
     assert s["stop_reason"] == "converged" and s["reached_target"]
     blind = [v == "0" for v in read_log(tmp_path / "log.csv")["valid"]]

@@ -151,7 +151,7 @@ def run_options(p: argparse.ArgumentParser, calibration_required: bool = True) -
     p.add_argument(
         "--calibration", type=path_arg, required=calibration_required, help="camera calibration"
     )
-    p.add_argument("--controller", choices=["fov_homing", "improved", "seed", "polar"])
+    p.add_argument("--controller", choices=["fov_homing", "improved", "seed", "polar", "nmpc"])
     p.add_argument("--config", type=path_arg, help="TOML file (controller, vision, loop)")
     p.add_argument("--rate", type=model_number(LoopConfig, "rate_hz"), metavar="HZ")
     p.add_argument("--duration", type=model_number(LoopConfig, "duration_s"), metavar="SECONDS")

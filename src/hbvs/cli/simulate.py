@@ -78,7 +78,7 @@ def add_parser(sub: Any) -> None:
     )
     sim.add_argument(
         "--controller",
-        choices=["fov_homing", "improved", "seed", "polar"],
+        choices=["fov_homing", "improved", "seed", "polar", "nmpc"],
         help=f"fov_homing (alias improved), the report's seed law or the classic polar law "
         f"(default {default(ControllerConfig, 'name')})",
     )

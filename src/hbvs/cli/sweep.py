@@ -17,7 +17,7 @@ MAX_SAMPLES, MAX_GRID_SIDE, MAX_SEEDS, MAX_WORKERS = 100_000, 100, 100, 256
 #: Most runs in one sweep (starts x seeds x controller variants).
 MAX_RUNS = 1_000_000
 #: The controllers and the seed's epipole sources a sweep can compare.
-CONTROLLERS = ("fov_homing", "improved", "seed", "polar", "polar_true")
+CONTROLLERS = ("fov_homing", "improved", "seed", "polar", "polar_true", "nmpc")
 EPIPOLE_SOURCES = ("homography", "fundamental", "rig")
 
 

@@ -9,6 +9,7 @@ from pydantic import Field
 from hbvs.control.base import Controller, WheelLimit
 from hbvs.control.endgame import Resolution
 from hbvs.control.fov_homing import FovHomingController, FovHomingParams
+from hbvs.control.nmpc import NmpcController, NmpcParams
 from hbvs.control.polar import PolarController, PolarParams
 from hbvs.control.search import SearchParams, with_search
 from hbvs.control.seed import SeedController, SeedParams
@@ -20,14 +21,15 @@ from hbvs.core.params import Params
 class ControllerConfig(Params):
     """Which controller, and its parameters."""
 
-    name: Literal["fov_homing", "seed", "improved", "polar"] = Field(
+    name: Literal["fov_homing", "seed", "improved", "polar", "nmpc"] = Field(
         "fov_homing",
-        description="fov_homing (recommended; alias improved), the report's seed, or the classic "
-        "polar law of Aicardi et al. (1995)",
+        description="fov_homing (recommended; alias improved), the report's seed, the classic "
+        "polar law of Aicardi et al. (1995), or nmpc (needs the nmpc extra: CasADi)",
     )
     seed: SeedParams = SeedParams()
     fov_homing: FovHomingParams = FovHomingParams()
     polar: PolarParams = PolarParams()
+    nmpc: NmpcParams = NmpcParams()
     search: SearchParams = SearchParams()
 
     @property
@@ -38,12 +40,8 @@ class ControllerConfig(Params):
     @property
     def wall_distance_estimate_m(self) -> float:
         """``d_hat`` of the controller in use: it scales pose estimates into metres."""
-        params: SeedParams | FovHomingParams | PolarParams = self.fov_homing
-        if self.resolved == "seed":
-            params = self.seed
-        elif self.resolved == "polar":
-            params = self.polar
-        return params.wall_distance_estimate_m
+        params = {"seed": self.seed, "polar": self.polar, "nmpc": self.nmpc}
+        return params.get(self.resolved, self.fov_homing).wall_distance_estimate_m
 
 
 def make_controller(
@@ -64,4 +62,7 @@ def make_controller(
         return with_search(inner, config.search, False, camera.hfov)
     if name == "polar":
         return with_search(PolarController(config.polar, limit), config.search, False, camera.hfov)
+    if name == "nmpc":
+        nmpc = NmpcController(config.nmpc, camera.hfov, limit)
+        return with_search(nmpc, config.search, False, camera.hfov)
     raise ConfigError(f"unknown controller {name!r}")

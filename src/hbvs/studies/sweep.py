@@ -87,7 +87,7 @@ def inside_room(config: SimConfig, pose: Pose) -> bool:
 
 
 #: The controllers a sweep can compare.
-CONTROLLER_NAMES = ("fov_homing", "improved", "seed", "polar", "polar_true")
+CONTROLLER_NAMES = ("fov_homing", "improved", "seed", "polar", "polar_true", "nmpc")
 
 
 @dataclass(frozen=True)
@@ -101,8 +101,8 @@ class Variant:
 def parse_variants(
     names: Sequence[str], epipoles: Sequence[str], true_depth_m: float = 0.5
 ) -> list[Variant]:
-    """Controllers (``seed``, ``fov_homing``, ``improved``, ``polar``, ``polar_true``) times
-    epipole sources for the seed.
+    """Controllers (``seed``, ``fov_homing``, ``improved``, ``polar``, ``polar_true``, ``nmpc``)
+    times epipole sources for the seed.
 
     The seed needs epipoles, so it is run once per source (named ``seed:SOURCE``; the rig source
     puts the rig on the wall); the homography-only controllers are run once each.
@@ -119,8 +119,8 @@ def parse_variants(
                 out.append(Variant(f"seed:{src}", over))
         elif name in ("fov_homing", "improved"):
             out.append(Variant("fov_homing", {"controller": {"name": "fov_homing"}}))
-        elif name == "polar":
-            out.append(Variant("polar", {"controller": {"name": "polar"}}))
+        elif name in ("polar", "nmpc"):
+            out.append(Variant(name, {"controller": {"name": name}}))
         elif name == "polar_true":
             depth = {"wall_distance_estimate_m": true_depth_m}
             out.append(Variant(name, {"controller": {"name": "polar", "polar": depth}}))
