@@ -63,6 +63,11 @@ class NmpcParams(Params):
     heading_tol_deg: float = Field(0.1, gt=0, le=90, description="... and this heading error")
     hold_frames: int = Field(3, ge=1, le=100, description="frames in a row inside both")
     max_iterations: int = Field(60, ge=5, le=1000, description="solver iterations per step")
+    lyapunov_weight: float = Field(
+        10.0, ge=0, le=1e6, description="weight of the polar law's V in the terminal cost"
+    )
+    end_gain: float = Field(2.0, gt=0, le=100, description="turn gain within position_tol_m, 1/s")
+    end_turn_rad_s: float = Field(0.5, gt=0, le=10, description="turn rate limit there")
 
 
 def planar_entries(x: Any, z: Any, phi: Any, d: float, cos: Any, sin: Any) -> tuple[Any, ...]:
@@ -156,7 +161,15 @@ class NmpcController:
             half = 0.5 * self._axle * w  # the wheel limits, linear in (v, w)
             g += [self._wheel - (v + half), self._wheel + (v + half)]
             g += [self._wheel - (v - half), self._wheel + (v - half)]
-        cost += p.terminal_weight * pose_cost(x, z, phi) + p.slack_weight * ca.sumsqr(slack)
+        # the terminal cost also holds the polar law's Lyapunov function (lambda = h = 1): a
+        # horizon of half a second alone comes to rest beside the goal, where turning toward
+        # the axis would first raise the homography cost
+        e = ca.sqrt(x * x + z * z + 1e-10)
+        theta = ca.atan2(x, -z)
+        alpha = ca.atan2(ca.sin(theta - phi), ca.cos(theta - phi))
+        lyap = e * e + alpha * alpha + theta * theta
+        cost += p.terminal_weight * (pose_cost(x, z, phi) + p.lyapunov_weight * lyap)
+        cost += p.slack_weight * ca.sumsqr(slack)
         nlp = {"x": ca.vertcat(u, slack), "p": start, "f": cost, "g": ca.vertcat(*g)}
         options = {
             "ipopt.print_level": 0,
@@ -210,6 +223,12 @@ class NmpcController:
             message = f"within {p.position_tol_m * 1000:g} mm and {p.heading_tol_deg:g} deg"
             self._done = Command.stop(Status.CONVERGED, message)
             return self._done
+        if math.hypot(pose.x, pose.z) <= p.position_tol_m:  # theta is noise here
+            w = max(-p.end_turn_rad_s, min(p.end_turn_rad_s, -p.end_gain * pose.phi))
+            v, w = self.limit(0.0, w) if self.limit is not None else (0.0, w)
+            return Command(
+                v, w, Status.RUNNING, "", {"cost": math.nan, "solver_ms": 0.0, "solved": math.nan}
+            )
         started = time.perf_counter()
         result = self._solver(x0=self._guess, p=[pose.x, pose.z, pose.phi], **self._bounds)
         stats = self._solver.stats()
