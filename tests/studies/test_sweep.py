@@ -202,3 +202,16 @@ def test_a_run_that_raises_is_a_row_that_says_so(small_tasks, monkeypatch):
     assert row["stop_reason"] == "error" and row["success"] is False
     assert row["message"] == "RuntimeError: a bug in one run"
     assert row["time_s"] == 0.0 and row["final_position_m"] > 0  # it stayed at its start
+
+
+def test_controllers_named_twice_or_by_alias_run_once_and_nmpc_needs_casadi(monkeypatch):
+    import importlib.util
+
+    names = [v.name for v in parse_variants(["fov_homing", "improved", "polar", "polar"], [])]
+    assert names == ["fov_homing", "polar"]
+    true = parse_variants(["polar_true"], [], true_depth_m=0.7)[0]
+    assert true.overrides["controller"]["polar"]["wall_distance_estimate_m"] == 0.7
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda n: None if n == "casadi" else real(n))
+    with pytest.raises(ConfigError, match=r'pip install "hbvs\[nmpc\]"'):
+        parse_variants(["fov_homing", "nmpc"], [])

@@ -79,8 +79,8 @@ def add_parser(sub: Any) -> None:
     sim.add_argument(
         "--controller",
         choices=["fov_homing", "improved", "seed", "polar", "nmpc"],
-        help=f"fov_homing (alias improved), the report's seed law or the classic polar law "
-        f"(default {default(ControllerConfig, 'name')})",
+        help="fov_homing (alias improved), the report's seed law, the classic polar law, or nmpc "
+        f"(needs the nmpc extra) (default {default(ControllerConfig, 'name')})",
     )
     _seed_options(sim)
     _loop_options(sim)

@@ -52,7 +52,7 @@ class FovHomingParams(Params):
     """Parameters of the FOV homing controller (SI units in the names)."""
 
     wall_distance_estimate_m: float = Field(
-        0.5, gt=0, le=100, description="d_hat: scales the estimated pose into metres"
+        0.5, ge=0.01, le=100, description="d_hat: scales the estimated pose into metres"
     )
     v_max_m_s: float = Field(
         0.13,

@@ -42,7 +42,7 @@ class NmpcParams(Params):
     """Horizon, weights and limits of the model-predictive controller (``[controller.nmpc]``)."""
 
     wall_distance_estimate_m: float = Field(
-        0.5, gt=0, le=100, description="d_hat: scales the estimated pose into metres"
+        0.5, ge=0.01, le=100, description="d_hat: scales the estimated pose into metres"
     )
     horizon_steps: int = Field(5, ge=2, le=50, description="control periods predicted")
     step_s: float = Field(0.1, gt=0, le=2, description="model step, s (one control period)")

@@ -45,7 +45,7 @@ class PolarParams(Params):
     """Gains and limits of the polar law (``[controller.polar]``)."""
 
     wall_distance_estimate_m: float = Field(
-        0.5, gt=0, le=100, description="d_hat: scales the estimated pose into metres"
+        0.5, ge=0.01, le=100, description="d_hat: scales the estimated pose into metres"
     )
     gamma: float = Field(2.0, gt=0, le=100, description="speed gain, 1/s (u = gamma cos a e)")
     k: float = Field(4.0, gt=0, le=100, description="gain on alpha, 1/s")

@@ -58,7 +58,7 @@ class SeedParams(Params):
     )
     wall_distance_estimate_m: float = Field(
         0.5,
-        gt=0,
+        ge=0.01,
         le=100,
         description="estimate of the wall's distance d ahead of the target (d_pi/n_Z = -d)",
     )

@@ -10,6 +10,7 @@ it leaves (:class:`Task`, ``ROW_FIELDS``, from the leaf :mod:`hbvs.studies.rows`
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -104,12 +105,16 @@ def parse_variants(
     """Controllers (``seed``, ``fov_homing``, ``improved``, ``polar``, ``polar_true``, ``nmpc``)
     times epipole sources for the seed.
 
-    The seed needs epipoles, so it is run once per source (named ``seed:SOURCE``; the rig source
+    A name given twice (or an alias beside its controller) is run once. The seed needs
+    epipoles, so it is run once per source (named ``seed:SOURCE``; the rig source
     puts the rig on the wall); the homography-only controllers are run once each.
     ``polar_true`` is the polar law with the wall's true distance ``true_depth_m`` as its
     ``d_hat`` (the reference: ``polar`` keeps its configured estimate).
     """
     out: list[Variant] = []
+    names = list(dict.fromkeys("fov_homing" if n == "improved" else n for n in names))
+    if "nmpc" in names and importlib.util.find_spec("casadi") is None:
+        raise ConfigError('the nmpc controller needs CasADi: pip install "hbvs[nmpc]"')
     for name in names:
         if name == "seed":
             for src in epipoles:

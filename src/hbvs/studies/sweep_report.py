@@ -35,6 +35,7 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
             "final_position_m": _stats([r["final_position_m"] for r in rs]),
             "final_heading_deg": _stats([r["final_heading_deg"] for r in rs]),
             "time_s": _stats([r["time_s"] for r in ok]),
+            "limit_s": _stats(_present(ok, "limit_s")),
             "time_ratio": _stats(_present(ok, "time_ratio")),
             "path_m": _stats(_present(ok, "path_m")),
             "turn_rad": _stats(_present(ok, "turn_rad")),
