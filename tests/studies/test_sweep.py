@@ -64,6 +64,7 @@ def test_local_sweep_writes_rows_summary_and_maps(tmp_path, small_tasks):
         "final_position_m",
         "final_heading_deg",
         "time_s",
+        "limit_s",
         "time_ratio",
         "path_m",
         "turn_rad",

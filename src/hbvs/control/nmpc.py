@@ -32,18 +32,14 @@ from typing import Any
 from pydantic import Field
 
 from hbvs.control.base import Command, Status, WheelLimit
-from hbvs.control.predict import CommandHistory
+from hbvs.control.hold import HeldLaw, HeldLawParams
 from hbvs.core.errors import ConfigError
-from hbvs.core.measurement import Measurement
-from hbvs.core.params import Params
+from hbvs.core.geometry import Pose
 
 
-class NmpcParams(Params):
+class NmpcParams(HeldLawParams):
     """Horizon, weights and limits of the model-predictive controller (``[controller.nmpc]``)."""
 
-    wall_distance_estimate_m: float = Field(
-        0.5, ge=0.01, le=100, description="d_hat: scales the estimated pose into metres"
-    )
     horizon_steps: int = Field(5, ge=2, le=50, description="control periods predicted")
     step_s: float = Field(0.1, gt=0, le=2, description="model step, s (one control period)")
     q_pos: float = Field(10.0, gt=0, le=1e6, description="weight of E13 and E33 - 1")
@@ -58,10 +54,6 @@ class NmpcParams(Params):
     wheel_speed_m_s: float = Field(
         0.1288, gt=0, le=10, description="largest wheel speed, without a wheel limit given"
     )
-    predict: bool = Field(True, description="act on the pose predicted over the dead time")
-    position_tol_m: float = Field(0.001, gt=0, le=1, description="stop within this distance")
-    heading_tol_deg: float = Field(0.1, gt=0, le=90, description="... and this heading error")
-    hold_frames: int = Field(3, ge=1, le=100, description="frames in a row inside both")
     max_iterations: int = Field(60, ge=5, le=1000, description="solver iterations per step")
     lyapunov_weight: float = Field(
         10.0, ge=0, le=1e6, description="weight of the polar law's V in the terminal cost"
@@ -94,7 +86,7 @@ def view_margins(
     return tan_band * b - a, tan_band * b + a
 
 
-class NmpcController:
+class NmpcController(HeldLaw):
     """The model-predictive law (see the module docstring).
 
     Parameters
@@ -120,10 +112,9 @@ class NmpcController:
             import casadi
         except ImportError as exc:  # an optional extra
             raise ConfigError('the nmpc controller needs CasADi: pip install "hbvs[nmpc]"') from exc
-        self.params = params
+        super().__init__(params, limit)
+        self.params: NmpcParams = params
         self.hfov = hfov
-        self.limit = limit
-        self.history = CommandHistory()
         self._ca = casadi
         self._wheel, self._axle = params.wheel_speed_m_s, params.axle_m
         if limit is not None:  # the wheels' own: the fastest straight drive and turn in place
@@ -188,47 +179,21 @@ class NmpcController:
 
     def reset(self) -> None:
         """Forget the run (and the warm start)."""
-        self.history.clear()
-        self._inside = 0
-        self._done: Command | None = None
-        n = self.params.horizon_steps
-        self._guess = [0.0] * (3 * n + 1)
+        super().reset()
+        self._guess = [0.0] * (3 * self.params.horizon_steps + 1)
 
-    def summary_state(self) -> dict[str, Any]:
-        """Nothing beyond the run's own summary."""
-        return {}
-
-    def update(self, measurement: Measurement) -> Command:
-        """One receding-horizon step."""
-        m = measurement
-        if self._done is not None:
-            return self._done
-        command = self._law(m)
-        self.history.record(m.t + max(0.0, m.latency_s), command.v, command.w)
-        return command
-
-    def _law(self, m: Measurement) -> Command:
+    def law(self, pose: Pose) -> Command:
+        """The first command of the plan from ``pose`` (metres), or the turn at the goal."""
         import time
 
         p = self.params
-        if not m.valid or m.pose_scaled is None:
-            return Command.stop(Status.HOLD, m.reason or "no pose estimate")
-        pose = m.pose_scaled.in_metres(p.wall_distance_estimate_m)
-        if p.predict:
-            pose = self.history.predict(pose, m.t, m.latency_s)
-        inside = math.hypot(pose.x, pose.z) <= p.position_tol_m
-        inside = inside and abs(math.degrees(pose.phi)) <= p.heading_tol_deg
-        self._inside = self._inside + 1 if inside else 0
-        if self._inside >= p.hold_frames:
-            message = f"within {p.position_tol_m * 1000:g} mm and {p.heading_tol_deg:g} deg"
-            self._done = Command.stop(Status.CONVERGED, message)
-            return self._done
-        if math.hypot(pose.x, pose.z) <= p.position_tol_m:  # theta is noise here
+        if (done := self.hold.update(pose)) is not None:
+            return done
+        if self.hold.near(pose):  # theta is noise here
             w = max(-p.end_turn_rad_s, min(p.end_turn_rad_s, -p.end_gain * pose.phi))
             v, w = self.limit(0.0, w) if self.limit is not None else (0.0, w)
-            return Command(
-                v, w, Status.RUNNING, "", {"cost": math.nan, "solver_ms": 0.0, "solved": math.nan}
-            )
+            idle = {"cost": math.nan, "solver_ms": 0.0, "solved": math.nan}
+            return Command(v, w, Status.RUNNING, "", idle)
         started = time.perf_counter()
         result = self._solver(x0=self._guess, p=[pose.x, pose.z, pose.phi], **self._bounds)
         stats = self._solver.stats()

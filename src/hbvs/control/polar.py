@@ -30,32 +30,22 @@ estimate has been within both tolerances for ``hold_frames`` frames in a row.
 from __future__ import annotations
 
 import math
-from typing import Any
 
 from pydantic import Field
 
 from hbvs.control.base import Command, Status, WheelLimit
-from hbvs.control.predict import CommandHistory
+from hbvs.control.hold import HeldLaw, HeldLawParams
 from hbvs.core.geometry import Pose, wrap_angle
-from hbvs.core.measurement import Measurement
-from hbvs.core.params import Params
 
 
-class PolarParams(Params):
+class PolarParams(HeldLawParams):
     """Gains and limits of the polar law (``[controller.polar]``)."""
 
-    wall_distance_estimate_m: float = Field(
-        0.5, ge=0.01, le=100, description="d_hat: scales the estimated pose into metres"
-    )
     gamma: float = Field(2.0, gt=0, le=100, description="speed gain, 1/s (u = gamma cos a e)")
     k: float = Field(4.0, gt=0, le=100, description="gain on alpha, 1/s")
     h: float = Field(1.0, gt=0, le=100, description="weight of theta against alpha")
     v_max_m_s: float = Field(0.13, gt=0, le=10, description="largest speed")
     w_max_rad_s: float = Field(3.0, gt=0, le=100, description="largest turn rate")
-    predict: bool = Field(True, description="act on the pose predicted over the dead time")
-    position_tol_m: float = Field(0.001, gt=0, le=1, description="stop within this distance")
-    heading_tol_deg: float = Field(0.1, gt=0, le=90, description="... and this heading error")
-    hold_frames: int = Field(3, ge=1, le=100, description="frames in a row inside both")
 
 
 def polar_state(x: float, z: float, phi: float) -> tuple[float, float, float]:
@@ -91,7 +81,7 @@ def lyapunov_rate(
     return lam * e * e_dot + alpha * (-w + spin) + h * theta * spin
 
 
-class PolarController:
+class PolarController(HeldLaw):
     """The polar law on the estimated pose (see the module docstring).
 
     Parameters
@@ -107,52 +97,22 @@ class PolarController:
     telemetry_fields = ("e_m", "alpha_deg", "theta_deg")
 
     def __init__(self, params: PolarParams, limit: WheelLimit | None = None) -> None:
-        self.params = params
-        self.limit = limit
-        self.history = CommandHistory()
+        super().__init__(params, limit)
+        self.params: PolarParams = params
         self.reset()
 
-    def reset(self) -> None:
-        """Forget the run."""
-        self.history.clear()
-        self._inside = 0
-        self._done: Command | None = None
-
-    def summary_state(self) -> dict[str, Any]:
-        """Nothing beyond the run's own summary: no phases, no retries."""
-        return {}
-
-    def update(self, measurement: Measurement) -> Command:
-        """One step of the law."""
-        m = measurement
-        if self._done is not None:
-            return self._done
-        command = self._law(m)
-        start = m.t + max(0.0, m.latency_s)
-        self.history.record(start, command.v, command.w)
-        return command
-
-    def _law(self, m: Measurement) -> Command:
+    def law(self, pose: Pose) -> Command:
+        """Aicardi et al.'s law, saturated by one common factor, or the turn at the goal."""
         p = self.params
-        if not m.valid or m.pose_scaled is None:
-            return Command.stop(Status.HOLD, m.reason or "no pose estimate")
-        pose: Pose = m.pose_scaled.in_metres(p.wall_distance_estimate_m)
-        if p.predict:
-            pose = self.history.predict(pose, m.t, m.latency_s)
         e, alpha, theta = polar_state(pose.x, pose.z, pose.phi)
         telemetry = {
             "e_m": e,
             "alpha_deg": math.degrees(alpha),
             "theta_deg": math.degrees(theta),
         }
-        near = e <= p.position_tol_m
-        inside = near and abs(math.degrees(pose.phi)) <= p.heading_tol_deg
-        self._inside = self._inside + 1 if inside else 0
-        if self._inside >= p.hold_frames:
-            message = f"within {p.position_tol_m * 1000:g} mm and {p.heading_tol_deg:g} deg"
-            self._done = Command.stop(Status.CONVERGED, message, **telemetry)
-            return self._done
-        if near:  # theta is noise here: turn in place to zero heading
+        if (done := self.hold.update(pose, **telemetry)) is not None:
+            return done
+        if self.hold.near(pose):  # theta is noise here: turn in place to zero heading
             u, w = 0.0, -p.k * pose.phi
         else:
             u, w = polar_law(e, alpha, theta, p.gamma, p.k, p.h)
