@@ -99,3 +99,17 @@ def test_sift_on_every_frame_of_a_busy_machine_reaches_the_target(tmp_path, worl
     assert summary["stop_reason"] == "converged", summary["message"]
     assert math.hypot(final.x, final.z) <= 0.005 and abs(math.degrees(final.phi)) <= 0.3
     assert summary["achieved_rate_hz"] < 2.6
+
+
+@pytest.mark.slow
+def test_at_camera_rate_on_the_serial_e_puck_it_homes_quickly(tmp_path, world):
+    # --rate 30 with the tracking front end, in real time on the e-puck simulator over its
+    # serial protocol and an MJPEG camera at 25 fps: whatever rate the machine gives, it homes
+    config = resolve_config(overrides={"loop": {"rate_hz": 30.0}})
+    summary, final, speed = _session(world, tmp_path, config, lambda e: e)
+    assert speed == (0, 0)
+    assert summary["stop_reason"] == "converged", summary["message"]
+    assert math.hypot(final.x, final.z) <= 0.002 and abs(math.degrees(final.phi)) <= 0.2
+    w = np.array(read_log(tmp_path / "log.csv")["w"], float)[-40:]
+    signs = np.sign(w[np.abs(w) > 1e-6])
+    assert np.sum(np.diff(signs) != 0) <= 6  # no shaking at the faster rate
