@@ -43,6 +43,8 @@ def test_sweep_cli(tmp_path, capsys):
     [
         (["--grid", "3,3"], "NX,NZ,NPHI"),
         (["--controllers", "pid", "--samples", "2"], "unknown controller"),
+        (["--controllers", "", "--samples", "2"], "an empty controller name"),
+        (["--controllers", "polar,", "--samples", "2"], "an empty controller name"),
         ([], "--samples N"),
         (["--samples", "2", "--scheduler", "tcp://127.0.0.1:1"], "cannot reach the Dask scheduler"),
     ],

@@ -65,6 +65,11 @@ def name_list(choices: tuple[str, ...], what: str) -> Any:
 
     def convert(text: str) -> list[str]:
         names = [n.strip() for n in text.split(",")]
+        if "" in names:
+            raise argparse.ArgumentTypeError(
+                f"an empty {what} name in {text!r:.60}: give names separated by single commas, "
+                f"from {', '.join(choices)}"
+            )
         bad = [n for n in names if n not in choices]
         if bad:
             raise argparse.ArgumentTypeError(
