@@ -502,7 +502,7 @@ SWEEP = [
     case(f"sweep-{flag}-{value}", SW + f"--{flag} {value}", 2, match)
     for flag, value, match in [
         ("epipoles", "bogus", "unknown epipole source"),
-        ("epipoles", "homography,,rig", "unknown epipole source"),
+        ("epipoles", "homography,,rig", "an empty epipole source name"),
         ("controllers", "pid", "unknown controller"),
         ("samples", "0", "positive"),
         ("samples", "1e9", "whole number"),
@@ -522,7 +522,10 @@ SWEEP = [
     ]
 ] + [
     case(
-        "sweep-controllers-empty", [*shlex.split(SW), "--controllers", ""], 2, "unknown controller"
+        "sweep-controllers-empty",
+        [*shlex.split(SW), "--controllers", ""],
+        2,
+        "an empty controller name",
     ),
     case(
         "sweep-scheduler-empty",
