@@ -824,7 +824,7 @@ CONFIG = [
 
 LOG_HEADER = "step,t_s,x_m\n"
 PLOT = [
-    case("plot-missing", "plot none", 1, "no log.csv"),
+    case("plot-missing", "plot none", 1, "does not exist"),
     case("plot-no-log", "plot keep", 1, "no log.csv"),
     case("plot-empty-path", ["plot", ""], 2, "empty"),
     case(
@@ -940,6 +940,10 @@ def existing(name: str) -> Callable[[Path], Path]:
 
 
 LATER = [
+    # left from the last release's own trial (issue 22): abbreviations, conflicts, no speed
+    case("simulate-abbreviated-option", SIM + "--dur 3", 2, "unrecognized arguments: --dur"),
+    case("sweep-samples-and-grid", SW + "--samples 3 --grid 2,2,2", 2, "not allowed with"),
+    case("drive-without-a-speed", "drive --robot dry-run", 2, "give a speed"),
     case(
         "simulate-rerun-is-out",
         SIM.replace("--out out", "--out r.rrd") + "--rerun r.rrd",

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from typing import Any
 
 from hbvs.cli.robot_args import robot_model, robot_options, ros2_options
@@ -49,13 +50,12 @@ def add_parser(sub: Any) -> None:
     dr.add_argument(
         "--v",
         type=bounded(-MAX_V_M_S, MAX_V_M_S),
-        default=0.0,
-        help=f"linear speed, m/s (at most {MAX_V_M_S:g} either way)",
+        help=f"linear speed, m/s (at most {MAX_V_M_S:g} either way; --v 0 checks the link "
+        "without moving)",
     )
     dr.add_argument(
         "--w",
         type=bounded(-MAX_W_RAD_S, MAX_W_RAD_S),
-        default=0.0,
         help=f"turn rate, rad/s, left positive (at most {MAX_W_RAD_S:g} either way)",
     )
     dr.add_argument(
@@ -75,6 +75,15 @@ def run(args: argparse.Namespace) -> int:
     from hbvs.robot.factory import open_robot
     from hbvs.runtime.shutdown import stop_on_signal, stop_robot
 
+    if args.v is None and args.w is None:  # before any port is opened
+        print(
+            "hbvs drive: error: give a speed, --v (m/s) and/or --w (rad/s); --v 0 checks the "
+            "link without moving (see 'hbvs drive --help')",
+            file=sys.stderr,
+        )
+        return 2
+    args.v = 0.0 if args.v is None else args.v
+    args.w = 0.0 if args.w is None else args.w
     robot = robot_model(args)
     spec = ros2_options(args).robot_spec(args.robot)
     drive, link = open_robot(spec, args.protocol, args.baud, robot)

@@ -32,6 +32,8 @@ def run(args: argparse.Namespace) -> int:
     from hbvs.record.outputs import IMAGE_OUT_SUFFIXES, output_file
 
     folder = args.run_dir
+    if not folder.exists():
+        raise InputError(f"{folder} does not exist: give a run folder (it holds log.csv)")
     if not (folder / "log.csv").is_file():
         raise InputError(f"no log.csv in {folder}: is it a run folder?")
     inputs = [folder / "log.csv", folder / "config.toml"]

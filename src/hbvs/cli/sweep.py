@@ -116,10 +116,13 @@ def add_parser(sub: Any) -> None:
         help="epipole sources for the seed, comma-separated (default homography)",
     )
     sw.add_argument("--fidelity", choices=["model", "points", "image"], default="points")
-    sw.add_argument(
+    starts = sw.add_mutually_exclusive_group()
+    starts.add_argument(
         "--samples", type=positive(int, most=MAX_SAMPLES), metavar="N", help="random starts"
     )
-    sw.add_argument("--grid", type=parse_grid, metavar="NX,NZ,NPHI", help="a grid of starts")
+    starts.add_argument(
+        "--grid", type=parse_grid, metavar="NX,NZ,NPHI", help="a grid of starts (or --samples)"
+    )
     sw.add_argument(
         "--seeds", type=positive(int, most=MAX_SEEDS), default=1, metavar="K", help="noise seeds"
     )
