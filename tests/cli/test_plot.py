@@ -16,7 +16,7 @@ def test_plot_redraws_figures(tmp_path, capsys):
     assert main(["plot", str(tmp_path)]) == 0
     assert (tmp_path / "outputs.png").is_file()
     assert main(["plot", str(tmp_path / "missing")]) == 1
-    assert "no log.csv" in one_line_error(capsys)
+    assert "does not exist" in one_line_error(capsys)
 
 
 @pytest.mark.slow
