@@ -188,8 +188,14 @@ class FovHomingController:
         return target_bearing(pose)
 
     def _half_band(self) -> float:
-        """Half the field of view less its margin, radians (at least a degree)."""
-        return max(math.radians(1.0), self.hfov / 2 - math.radians(self.params.fov_margin_deg))
+        """Half the field of view less its margin, radians (zero if the margin takes it all)."""
+        return max(0.0, self.hfov / 2 - math.radians(self.params.fov_margin_deg))
+
+    def _reach(self) -> float:
+        """``tan`` of the widest heading the band allows toward the axis (at least a degree's,
+        so that a margin as wide as the view still lets an approach begin).
+        """
+        return math.tan(max(math.radians(1.0), self._half_band()))
 
     def _out_of_reach(self, x: float, z: float) -> bool:
         """Whether the approach cannot remove the lateral error ``x`` before the target's depth
@@ -198,7 +204,7 @@ class FovHomingController:
         """
         p = self.params
         ahead = abs(min(z, 0.0))
-        return abs(x) > max(p.endgame.shift_max_m, ahead * math.tan(self._half_band()))
+        return abs(x) > max(p.endgame.shift_max_m, ahead * self._reach())
 
     def _within_reach(self, x: float, z: float) -> bool:
         """Whether an early reverse (see :meth:`_out_of_reach`) has backed up far enough: the
@@ -206,13 +212,12 @@ class FovHomingController:
         """
         if not self._early:
             return False
-        reach = 0.8 * abs(min(z, 0.0)) * math.tan(self._half_band())
+        reach = 0.8 * abs(min(z, 0.0)) * self._reach()
         return abs(x) <= reach and -z >= self.params.endgame.back_min_m
 
     def heading_band(self, pose: ScaledPose) -> tuple[float, float]:
         """Headings (radians) that keep the target centre inside the field of view's margin."""
-        p = self.params
-        half = max(0.0, self.hfov / 2 - math.radians(p.fov_margin_deg))
+        half = self._half_band()
         # the heading that looks straight at the target centre: bearing 0
         psi_t = pose.phi - self.target_bearing(pose)
         return psi_t - half, psi_t + half
@@ -255,8 +260,7 @@ class FovHomingController:
         if self.phase is Phase.APPROACH and not self.endgame.active and self._out_of_reach(x, z):
             self.phase = Phase.REVERSE  # back up now, not after driving to the target's depth
             self.reversals += 1
-            half = self._half_band()
-            self._back = max(reverse_distance(x, p.endgame), 2.0 * abs(x) / math.tan(half))
+            self._back = max(reverse_distance(x, p.endgame), 2.0 * abs(x) / self._reach())
             self._early = True
         elif self.phase is Phase.APPROACH and z > -p.arrive_m:
             self.endgame.start(moving=self._moved)

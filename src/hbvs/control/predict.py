@@ -5,8 +5,8 @@ A measurement is ``latency_s`` old by the time the command computed from it reac
 controller sent them. Integrating the unicycle over them predicts the pose at the moment the new
 command starts to act, so the law acts on the pose it will actually steer from (a Smith
 predictor for a known dead time). What the prediction cannot know (slip, a wheel that lags its
-command, timing jitter) stays as a smaller dead time; :class:`CommandHistory` says how old its
-commands are so that a controller can judge what is left.
+command, timing jitter) stays as a smaller dead time, which the controller allows for in its
+gains (``prediction_residual`` of :class:`~hbvs.control.fov_homing.FovHomingParams`).
 
 Poses are in the target frame, metres and radians, and move as the unicycle (4.3) of
 :func:`~hbvs.core.unicycle.integrate_unicycle`.
