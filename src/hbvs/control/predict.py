@@ -77,4 +77,8 @@ class CommandHistory:
         """The pose measured at ``t`` carried ``latency_s`` ahead (no history: as measured)."""
         if not self._sent or latency_s <= 0.0:
             return pose
-        return predict(pose, t, t + latency_s, self._sent)
+        # only the commands still acting after t: the newest few, found from the end
+        first = len(self._sent) - 1
+        while first > 0 and self._sent[first][0] > t:
+            first -= 1
+        return predict(pose, t, t + latency_s, list(self._sent)[first:])
