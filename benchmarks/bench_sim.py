@@ -22,8 +22,8 @@ from pathlib import Path
 import cv2
 
 from hbvs.config import resolve_config
+from hbvs.core.unicycle import integrate_unicycle
 from hbvs.record.runlog import STAGES, read_log
-from hbvs.robot.unicycle import integrate_unicycle
 from hbvs.sim.build import make_wall
 from hbvs.sim.run import simulate
 from hbvs.sim.world import World

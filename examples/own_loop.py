@@ -13,7 +13,7 @@ from hbvs import HomingController
 from hbvs.config import resolve_config
 from hbvs.core.camera_files import save_camera
 from hbvs.core.geometry import Pose
-from hbvs.robot.unicycle import integrate_unicycle
+from hbvs.core.unicycle import integrate_unicycle
 from hbvs.sim.build import build_camera, build_scene
 from hbvs.sim.render import Renderer
 
