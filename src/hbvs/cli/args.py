@@ -179,3 +179,32 @@ def rerun_option(p: argparse.ArgumentParser) -> None:
         "references, v/w sent, status, on one timeline; an existing file is replaced only "
         "with --overwrite",
     )
+
+
+def world_options(p: argparse.ArgumentParser) -> None:
+    """``--world`` and ``--floor-friction``: which engine simulates the world."""
+    from hbvs.config.world import ENGINES, WorldConfig
+
+    p.add_argument(
+        "--world",
+        choices=ENGINES,
+        help="kinematic: the exact unicycle and the plane renderer (default); mujoco: the "
+        "robot as a physical body and MuJoCo's renderer (needs hbvs[mujoco])",
+    )
+    p.add_argument(
+        "--floor-friction",
+        type=model_number(WorldConfig, "floor_friction"),
+        metavar="MU",
+        help=f"wheel-floor friction in the MuJoCo world (default "
+        f"{default(WorldConfig, 'floor_friction'):g})",
+    )
+
+
+def world_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``[world]`` table the world flags set (empty when none was given)."""
+    world: dict[str, Any] = {}
+    if args.world is not None:
+        world["engine"] = args.world
+    if args.floor_friction is not None:
+        world["floor_friction"] = args.floor_friction
+    return {"world": world} if world else {}

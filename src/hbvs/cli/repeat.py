@@ -17,7 +17,7 @@ from typing import Any
 from hbvs.cli.args import model_number, parse_start, path_arg
 from hbvs.cli.common import EXIT_NOT_REACHED, recorders, report_real_run
 from hbvs.cli.robot_args import robot_options, ros2_camera_options, ros2_options
-from hbvs.cli.teach import common_options, common_overrides
+from hbvs.cli.teach import common_options, common_overrides, refuse_world_off_simulation
 from hbvs.config.sections import LoopConfig
 from hbvs.sim.route_faults import ROUTE_FAULTS
 
@@ -106,6 +106,7 @@ def run(args: argparse.Namespace) -> int:
     if args.robot is not None:
         if args.fault != "none":
             args.usage_error("--fault is for simulation: a robot meets its own")
+        refuse_world_off_simulation(args)
         return repeat_on_robot(args, config, route_dir, config_file)
     for given, flag in (
         (args.camera, "--camera"),

@@ -8,7 +8,7 @@ import argparse
 import json
 from typing import Any
 
-from hbvs.cli.args import OVERWRITE_HELP, path_arg, positive
+from hbvs.cli.args import OVERWRITE_HELP, path_arg, positive, world_options, world_overrides
 
 
 def add_parser(sub: Any) -> None:
@@ -31,6 +31,7 @@ def add_parser(sub: Any) -> None:
     rt.add_argument("--faults", default="none", help="comma-separated faults, or all")
     rt.add_argument("--methods", default=",".join(METHODS), help="comma-separated methods")
     rt.add_argument("--fidelity", choices=["points", "image"], default="image")
+    world_options(rt)
     rt.add_argument("--config", type=path_arg, help="TOML file for everything else")
     rt.add_argument("--workers", type=positive(int, 1024), help="local processes (default all)")
     rt.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler, tcp://host:8786")
@@ -47,12 +48,14 @@ def run(args: argparse.Namespace) -> int:
     from hbvs.record.plan import OutputPlan
     from hbvs.record.runfolder import claim_run_dir
     from hbvs.route.shapes import SHAPES
+    from hbvs.sim.build import check_engine
     from hbvs.studies.routes import METHODS, ROUTE_FAULTS, parse_names, run_study, table
 
     shapes = parse_names(args.shapes, tuple(SHAPES), "--shapes")
     faults = parse_names(args.faults, tuple(ROUTE_FAULTS), "--faults")
     methods = parse_names(args.methods, METHODS, "--methods")
-    config = resolve_config(args.config, {"fidelity": args.fidelity})
+    config = resolve_config(args.config, {"fidelity": args.fidelity, **world_overrides(args)})
+    check_engine(config)
     plan = OutputPlan.of(args, [args.config]).check()
     with claim_run_dir(plan.out, "routes", plan.overwrite, **plan.reads) as run_dir:
         summary = run_study(

@@ -15,6 +15,8 @@ from hbvs.cli.args import (
     parse_start,
     path_arg,
     rerun_option,
+    world_options,
+    world_overrides,
 )
 from hbvs.cli.common import EXIT_NOT_REACHED, recorders
 from hbvs.config.model import SimConfig
@@ -54,6 +56,7 @@ def add_parser(sub: Any) -> None:
         help="epipole source in points and image fidelity (default: homography)",
     )
     sim.add_argument("--rig", action="store_true", help="put the checkerboard rig on the wall")
+    world_options(sim)
     sim.add_argument("--video", type=path_arg, metavar="OUT.mp4", help="write a video of the run")
     sim.add_argument(
         "--record",
@@ -199,6 +202,7 @@ def overrides(args: argparse.Namespace) -> dict[str, Any]:
     put("noise.homography_px", args.noise_h)
     put("noise.epipole_px", args.noise_epipole)
     put("random_seed", args.seed)
+    o.update(world_overrides(args))
     return o
 
 
@@ -207,8 +211,9 @@ def print_summary(s: dict[str, Any], out: Path) -> None:
     st = s["start"]
     fp, fe = s["final_pose"], s["final_error"]
     case = f", case {s['case']}" if s.get("case") else ""
+    world = f", {s['world']} world" if s.get("world", "kinematic") != "kinematic" else ""
     print(
-        f"{s['controller']} controller, {s['fidelity']} fidelity, {s['rate_hz']:g} Hz, "
+        f"{s['controller']} controller, {s['fidelity']} fidelity{world}, {s['rate_hz']:g} Hz, "
         f"delay {s['delay_samples']} sample(s)"
     )
     print(f"start  ({st['x_m']:.3f} m, {st['z_m']:.3f} m, {st['phi_deg']:.1f} deg){case}")
@@ -230,9 +235,11 @@ def output_plan(args: argparse.Namespace, config: SimConfig) -> OutputPlan:
     """
     from hbvs.core.errors import ConfigError
     from hbvs.record.plan import OutputPlan
+    from hbvs.sim.build import check_engine
 
     if args.record is not None and config.fidelity != "image":
         raise ConfigError("--record saves camera frames: it needs --fidelity image")
+    check_engine(config)
     inputs = [args.config, config.scene.target_image]
     if config.scene.texture != "newspaper":
         inputs.append(config.scene.texture)

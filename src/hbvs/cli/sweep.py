@@ -8,7 +8,7 @@ import math
 import sys
 from typing import Any
 
-from hbvs.cli.args import model_number, path_arg, positive
+from hbvs.cli.args import model_number, path_arg, positive, world_options, world_overrides
 from hbvs.config.model import SimConfig
 from hbvs.config.sections import LoopConfig
 
@@ -116,6 +116,7 @@ def add_parser(sub: Any) -> None:
         help="epipole sources for the seed, comma-separated (default homography)",
     )
     sw.add_argument("--fidelity", choices=["model", "points", "image"], default="points")
+    world_options(sw)
     starts = sw.add_mutually_exclusive_group()
     starts.add_argument(
         "--samples", type=positive(int, most=MAX_SAMPLES), metavar="N", help="random starts"
@@ -166,6 +167,7 @@ def run(args: argparse.Namespace) -> int:
     from hbvs.config import resolve_config
     from hbvs.core.errors import ConfigError
     from hbvs.record.runfolder import claim_run_dir
+    from hbvs.sim.build import check_engine
     from hbvs.studies.sweep import Workspace, plan_sweep, run_sweep
     from hbvs.studies.sweep_report import table
 
@@ -174,7 +176,9 @@ def run(args: argparse.Namespace) -> int:
     workspace = workspace.with_box(args.x, args.z, args.phi)
     if args.workspace == "room":
         over["scene"] = {"room": {"enabled": True}}
+    over.update(world_overrides(args))
     config = resolve_config(args.config, over)  # validated once here
+    check_engine(config)
     variants = sum(len(args.epipoles) if c == "seed" else 1 for c in args.controllers)
     starts = args.samples if args.grid is None else args.grid[0] * args.grid[1] * args.grid[2]
     if starts is not None and starts * args.seeds * variants > MAX_RUNS:
@@ -195,7 +199,12 @@ def run(args: argparse.Namespace) -> int:
     run_dir = claim_run_dir(args.out, "sweep", args.overwrite, inputs=[args.config])
     out = run_dir.path
     bar = tqdm(total=len(tasks), unit="run", disable=args.json or not sys.stderr.isatty())
-    meta = {"fidelity": args.fidelity, "seeds": args.seeds, "workspace": args.workspace}
+    meta = {
+        "fidelity": args.fidelity,
+        "world": config.world.engine,
+        "seeds": args.seeds,
+        "workspace": args.workspace,
+    }
     try:
         with run_dir:
             summary = run_sweep(

@@ -18,6 +18,8 @@ from hbvs.cli.args import (
     path_arg,
     positive,
     rerun_option,
+    world_options,
+    world_overrides,
 )
 from hbvs.cli.common import EXIT_NOT_REACHED, recorders
 from hbvs.cli.robot_args import robot_options, ros2_camera_options
@@ -93,6 +95,7 @@ def add_parser(sub: Any) -> None:
 def common_options(p: argparse.ArgumentParser, command: str) -> None:
     """The options ``teach`` and ``repeat`` share."""
     p.add_argument("--config", type=path_arg, help="TOML file with any part of the configuration")
+    world_options(p)
     p.add_argument(
         "--rate",
         type=model_number(LoopConfig, "rate_hz"),
@@ -137,7 +140,15 @@ def common_overrides(args: argparse.Namespace) -> dict[str, Any]:
     put(o, "fidelity", args.fidelity)
     put(o, "loop.rate_hz", args.rate)
     put(o, "random_seed", args.seed)
+    o.update(world_overrides(args))
     return o
+
+
+def refuse_world_off_simulation(args: argparse.Namespace) -> None:
+    """``--world`` and ``--floor-friction`` choose a simulator: a usage error elsewhere."""
+    for value, flag in ((args.world, "--world"), (args.floor_friction, "--floor-friction")):
+        if value is not None:
+            args.usage_error(f"{flag} is for simulation: a robot or a recording is its own world")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -222,5 +233,7 @@ def check_teach_options(args: argparse.Namespace) -> None:
             args.usage_error("--calibration is for teaching on a robot or from a recording")
     elif args.fidelity is not None:
         args.usage_error("--fidelity is for simulation: a recording's fidelity is its images")
+    if args.recording is not None or args.robot is not None:
+        refuse_world_off_simulation(args)
     if args.robot is not None and args.shape is not None:
         args.usage_error("--shape is for simulation: on a robot, you drive the route")

@@ -25,6 +25,7 @@ from hbvs.config.sections import (
     StartConfig,
     SuccessConfig,
 )
+from hbvs.config.world import WorldConfig
 from hbvs.control.factory import ControllerConfig
 from hbvs.core.errors import ConfigError
 from hbvs.core.params import Params, describe_validation_error
@@ -54,6 +55,7 @@ class SimConfig(Params):
     controller: ControllerConfig = ControllerConfig()
     success: SuccessConfig = SuccessConfig()
     route: RouteConfig = RouteConfig()
+    world: WorldConfig = WorldConfig()
 
 
 def format_validation_error(exc: ValidationError) -> str:

@@ -57,6 +57,11 @@ class SimOutcome:
     limit_s : float or None
         The quickest rotate-straight-rotate homing from the start at the wheel limit, seconds
         (:func:`~hbvs.robot.diffdrive.quickest_homing_s`): the run's time is judged against it.
+    world : str
+        The engine that simulated the world (``kinematic`` or ``mujoco``).
+    odometry_drift : tuple of float or None
+        How far the wheel odometry, integrated from the start, ended from the true pose:
+        metres and degrees (slip, worn wheels); ``None`` where nobody counted.
     """
 
     fidelity: str
@@ -73,6 +78,8 @@ class SimOutcome:
     path_m: float | None = None
     turn_rad: float | None = None
     limit_s: float | None = None
+    world: str = "kinematic"
+    odometry_drift: tuple[float, float] | None = None
 
     @property
     def target_in_view(self) -> bool | None:
@@ -84,6 +91,7 @@ class SimOutcome:
         out = {
             "reached_target": self.reached_target,
             "fidelity": self.fidelity,
+            "world": self.world,
             "delay_samples": self.delay_samples,
             "start": dict(self.start),
             "final_pose": _pose_json(self.final_pose),
@@ -103,6 +111,11 @@ class SimOutcome:
             out["turn_rad"] = self.turn_rad
         if self.limit_s is not None:
             out["limit_s"] = self.limit_s
+        if self.odometry_drift is not None:
+            out["odometry_drift"] = {
+                "position_m": self.odometry_drift[0],
+                "heading_deg": self.odometry_drift[1],
+            }
         return out
 
 

@@ -9,6 +9,8 @@ from pathlib import Path
 
 from hbvs.config import SimConfig
 from hbvs.control.base import Status
+from hbvs.core.geometry import Pose, wrap_angle
+from hbvs.core.unicycle import integrate_unicycle
 from hbvs.runtime.step import RunInfo, Step
 from hbvs.sim.world import World
 
@@ -78,6 +80,49 @@ class Travel:
         v, w = step.applied
         finite = math.isfinite(v) and math.isfinite(w)
         self._last = (step.t, v, w) if finite else (step.t, 0.0, 0.0)
+
+    def close(self) -> None:
+        """Nothing to do."""
+
+
+class Odometry:
+    """Dead reckoning from the wheels beside the truth: where the odometry thinks the robot is.
+
+    The applied ``(v, w)`` of each step (what the wheels made: the joints' turn in the MuJoCo
+    world) is integrated from the first step's true pose over the time to the next step; at
+    every step :attr:`drift` is how far that estimate is from the true pose (slip, worn
+    wheels, a kidnap).
+
+    Attributes
+    ----------
+    drift : tuple of float or None
+        Distance (metres) and heading difference (degrees) at the last step seen.
+    """
+
+    def __init__(self) -> None:
+        self.drift: tuple[float, float] | None = None
+        self._pose: Pose | None = None
+        self._last: tuple[float, float, float] | None = None
+
+    def start(self, run: RunInfo) -> None:
+        """Nothing to do."""
+
+    def step(self, step: Step) -> None:
+        """Integrate the last step's wheels up to this step, and compare with the truth."""
+        truth = step.truth
+        if truth is None:
+            return
+        if self._pose is None:
+            self._pose = truth
+        elif self._last is not None:
+            t, v, w = self._last
+            self._pose = integrate_unicycle(self._pose, v, w, max(0.0, step.t - t))
+        v, w = step.applied
+        finite = math.isfinite(v) and math.isfinite(w)
+        self._last = (step.t, v, w) if finite else (step.t, 0.0, 0.0)
+        dist = math.hypot(self._pose.x - truth.x, self._pose.z - truth.z)
+        turn = abs(math.degrees(float(wrap_angle(self._pose.phi - truth.phi))))
+        self.drift = (dist, turn)
 
     def close(self) -> None:
         """Nothing to do."""

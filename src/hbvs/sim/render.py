@@ -320,27 +320,47 @@ class Renderer:
         """
         fx = self.effects if effects is None else effects
         rng = self.rng if rng is None else rng
-        img = self.ideal(pose)
-        if self.camera.has_distortion:
-            img = cv2.remap(img, *self._distortion_maps(), cv2.INTER_LINEAR)
-        if fx.blur_sigma > 0:
-            img = cv2.GaussianBlur(img, (0, 0), fx.blur_sigma)
-        if fx.gain != 1.0 or fx.offset != 0.0:
-            img = img * fx.gain + fx.offset
-        if fx.gamma != 1.0:
-            img = 255.0 * (np.clip(img, 0.0, 255.0) / 255.0) ** fx.gamma
-        # rounds half to even and saturates to 0..255, as np.clip(np.round(x), 0, 255) would
-        if fx.noise_std > 0:
-            return cv2.add(img, gaussian_noise(rng, fx.noise_std, img.shape), dtype=cv2.CV_8U)
-        return cv2.add(img, 0.0, dtype=cv2.CV_8U)
+        maps = self._distortion_maps() if self.camera.has_distortion else None
+        return sensor_image(self.ideal(pose), fx, rng, maps)
 
     def _distortion_maps(self) -> tuple[np.ndarray, np.ndarray]:
         """For each pixel of the distorted image, where it lies in the ideal image."""
         if self._distort_maps is None:
-            cam = self.camera
-            u, v = np.meshgrid(np.arange(cam.width, dtype=np.float64), np.arange(cam.height))
-            ideal = cam.undistort_points(np.column_stack([u.ravel(), v.ravel()]))
-            mx = ideal[:, 0].reshape(u.shape).astype(np.float32)
-            my = ideal[:, 1].reshape(u.shape).astype(np.float32)
-            self._distort_maps = (mx, my)
+            self._distort_maps = distortion_maps(self.camera)
         return self._distort_maps
+
+
+def distortion_maps(camera: Camera) -> tuple[np.ndarray, np.ndarray]:
+    """For each pixel of ``camera``'s distorted image, where it lies in the ideal image
+    (``cv2.remap``'s maps, float32 pixels).
+    """
+    u, v = np.meshgrid(np.arange(camera.width, dtype=np.float64), np.arange(camera.height))
+    ideal = camera.undistort_points(np.column_stack([u.ravel(), v.ravel()]))
+    mx = ideal[:, 0].reshape(u.shape).astype(np.float32)
+    my = ideal[:, 1].reshape(u.shape).astype(np.float32)
+    return mx, my
+
+
+def sensor_image(
+    ideal: np.ndarray,
+    effects: SensorEffects,
+    rng: np.random.Generator,
+    distortion: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
+    """What the camera makes of an ideal image (float32 grey levels): lens distortion (with
+    :func:`distortion_maps`), blur, exposure, tone curve and noise, rounded to 8 bits.
+    """
+    fx = effects
+    img = ideal
+    if distortion is not None:
+        img = cv2.remap(img, *distortion, cv2.INTER_LINEAR)
+    if fx.blur_sigma > 0:
+        img = cv2.GaussianBlur(img, (0, 0), fx.blur_sigma)
+    if fx.gain != 1.0 or fx.offset != 0.0:
+        img = img * fx.gain + fx.offset
+    if fx.gamma != 1.0:
+        img = 255.0 * (np.clip(img, 0.0, 255.0) / 255.0) ** fx.gamma
+    # rounds half to even and saturates to 0..255, as np.clip(np.round(x), 0, 255) would
+    if fx.noise_std > 0:
+        return cv2.add(img, gaussian_noise(rng, fx.noise_std, img.shape), dtype=cv2.CV_8U)
+    return cv2.add(img, 0.0, dtype=cv2.CV_8U)

@@ -24,7 +24,7 @@ from hbvs.sim.world import Wall
 
 
 @functools.lru_cache(maxsize=16)
-def _texture(kind: str, width_px: int, height_px: int, seed: int) -> np.ndarray:
+def surface_texture(kind: str, width_px: int, height_px: int, seed: int) -> np.ndarray:
     """A generated texture, read-only (cached: sweeps build the same room many times)."""
     if kind == "newspaper":
         return newspaper_page(width_px, height_px, seed)  # already cached, read-only
@@ -82,7 +82,7 @@ def room_planes(room: RoomConfig, wall: Wall) -> tuple[TexturedPlane, ...]:
     planes = []
     for k, (name, origin, u, v, lu, lv) in enumerate(room_surfaces(room, wall)):
         w_px, h_px = max(32, int(round(lu * ppm))), max(32, int(round(lv * ppm)))
-        tex = _texture(kinds[name], w_px, h_px, room.texture_seed + k)
+        tex = surface_texture(kinds[name], w_px, h_px, room.texture_seed + k)
         planes.append(TexturedPlane(tex, (w_px - 1) / lu, origin, u, v))
     return tuple(planes)
 

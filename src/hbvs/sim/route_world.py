@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -20,11 +20,14 @@ from hbvs.route.sensor import Frame, ImageRegistrar, Registrar
 from hbvs.route.shapes import RoutePath
 from hbvs.runtime.loop import LoopTiming
 from hbvs.runtime.step import Sight
-from hbvs.sim.arena import arena_points, arena_scene
-from hbvs.sim.build import sensor_effects
+from hbvs.sim.arena import arena_points, arena_scene, arena_surfaces
+from hbvs.sim.build import physics_of, sensor_effects
 from hbvs.sim.render import Renderer
 from hbvs.sim.route_points import PointsRegistrar
 from hbvs.sim.world import World
+
+if TYPE_CHECKING:
+    from hbvs.sim.mujoco_world import Physics
 
 
 class PathDriver:
@@ -92,11 +95,33 @@ class FrameSensor:
         return self.sense(t).measurement
 
 
-def grabber(config: SimConfig, world: World, rng: np.random.Generator) -> Any:
-    """``grab(t) -> Frame`` at the world's pose: rendered images, or the pose alone."""
+def route_physics(config: SimConfig, world: World) -> Physics | None:
+    """The arena as a MuJoCo world (its floor under the wheels), or ``None`` for the
+    kinematic engine.
+    """
+    if config.world.engine != "mujoco":
+        return None
+    arena = config.route.arena
+    scene = arena_scene(arena)
+    names = [surface[0] for surface in arena_surfaces(arena)]
+    named = list(zip(names, scene.planes, strict=True))
+    return physics_of(config, world, named, scene.background, arena.texture_px_per_m)
+
+
+def grabber(
+    config: SimConfig, world: World, rng: np.random.Generator, physics: Physics | None = None
+) -> Any:
+    """``grab(t) -> Frame`` at the world's pose: rendered images (by MuJoCo with ``physics``),
+    or the pose alone.
+    """
     if config.fidelity == "points":
         return lambda t: Frame(t, None, world.pose)
-    renderer = Renderer(arena_scene(config.route.arena), world.camera, rng=rng)
+    if physics is not None:
+        from hbvs.sim.mujoco_world import MujocoRenderer
+
+        renderer: Renderer | MujocoRenderer = MujocoRenderer(physics, world.camera, rng=rng)
+    else:
+        renderer = Renderer(arena_scene(config.route.arena), world.camera, rng=rng)
     effects = sensor_effects(config.sensor)
     faults = config.faults
 

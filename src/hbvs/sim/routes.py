@@ -37,8 +37,8 @@ from hbvs.route.teach import Teacher
 from hbvs.runtime.loop import RunResult
 from hbvs.runtime.step import Observer, RunInfo, Step
 from hbvs.sim.arena import inside
-from hbvs.sim.build import build_camera, make_wall
-from hbvs.sim.faults import Kidnap, slip
+from hbvs.sim.build import build_camera, build_drive, check_engine, make_wall
+from hbvs.sim.faults import Kidnap
 from hbvs.sim.route_figures import route_figure
 from hbvs.sim.route_world import (
     FrameSensor,
@@ -46,9 +46,10 @@ from hbvs.sim.route_world import (
     check_fidelity,
     grabber,
     make_registrar,
+    route_physics,
     route_timing,
 )
-from hbvs.sim.world import SimDrive, World
+from hbvs.sim.world import World
 
 #: No move of the start.
 NO_OFFSET = Pose(0.0, 0.0, 0.0)
@@ -72,11 +73,13 @@ def teach(
         The teaching run's summary; its ``state`` names the keys taken.
     """
     check_fidelity(config)
+    check_engine(config)
     path = shape_path(config.route.shape)
     camera = build_camera(config)
     world = World(camera, make_wall(config.scene), path.pose(0))
     rng = np.random.default_rng(config.random_seed)
-    drive = SimDrive(world, config.robot.drive(), config.robot.whole_steps, (), slip(config.faults))
+    physics = route_physics(config, world)
+    drive = build_drive(config, world, physics)
     speed = config.route.teach_speed_m_s
     driver = PathDriver(path, world, speed, config.route.follow.lookahead_m)
     timing = route_timing(config, 2.0 * path.length_m / speed + SLACK_S)
@@ -96,7 +99,14 @@ def teach(
     frame = teach_frame(lambda: teacher.odometry, path.pose(0))
     info = RunInfo(config, camera, None, simulated=True, frame=frame)
     run = Run(
-        info, FrameSensor(grabber(config, world, rng)), driver, drive, timing, out_dir, False, shown
+        info,
+        FrameSensor(grabber(config, world, rng, physics)),
+        driver,
+        drive,
+        timing,
+        out_dir,
+        False,
+        shown,
     )
 
     def finish(result: RunResult, wall_s: float) -> RunSummary:
@@ -199,6 +209,7 @@ def simulated_route(config: SimConfig, route_dir: Path) -> Route:
         Model fidelity.
     """
     check_fidelity(config)
+    check_engine(config)
     route = read_route(route_dir, images=config.fidelity == "image")
     if route.path_truth is None:
         raise InputError(
@@ -252,15 +263,11 @@ def repeat(
     else:
         raise ConfigError(f"no repeat method {method!r}: choose hbvs, {', '.join(BASELINES)}")
     s_keys = [k.s_m for k in route.keys]
-    sensor = RouteSensor(grabber(config, world, rng), registrar, views, progress_state, s_keys)
+    physics = route_physics(config, world)
+    grab = grabber(config, world, rng, physics)
+    sensor = RouteSensor(grab, registrar, views, progress_state, s_keys)
     kidnap = Kidnap.from_faults(config.faults)
-    drive = SimDrive(
-        world,
-        config.robot.drive(),
-        config.robot.whole_steps,
-        [kidnap] if kidnap else [],
-        slip(config.faults),
-    )
+    drive = build_drive(config, world, physics, [kidnap] if kidnap else [])
     watch = RouteWatch(route.path_truth)
     shown: list[Observer] = [watch]
     if progress:

@@ -20,10 +20,18 @@ from hbvs.record.summary import RunSummary, SimOutcome, run_summary
 from hbvs.robot.diffdrive import quickest_homing_s
 from hbvs.runtime.loop import LoopTiming, RunResult
 from hbvs.runtime.step import Observer, RunInfo
-from hbvs.sim.build import build_camera, build_sensor, make_wall
-from hbvs.sim.faults import Kidnap, slip
-from hbvs.sim.observers import SimVideo, Travel, ViewWatch
-from hbvs.sim.world import BEHIND_CAMERA, SimDrive, World, visibility_problem
+from hbvs.sim.build import (
+    build_camera,
+    build_drive,
+    build_physics,
+    build_scene,
+    build_sensor,
+    check_engine,
+    make_wall,
+)
+from hbvs.sim.faults import Kidnap
+from hbvs.sim.observers import Odometry, SimVideo, Travel, ViewWatch
+from hbvs.sim.world import BEHIND_CAMERA, World, visibility_problem
 
 
 def check_start(config: SimConfig, world: World) -> None:
@@ -57,6 +65,7 @@ def summarise(
     wall_s: float,
     watch: ViewWatch | None = None,
     travel: Travel | None = None,
+    odometry: Odometry | None = None,
 ) -> RunSummary:
     """The summary of a simulated run: the run's summary and the ground truth (with the run's
     ``watch``, whether the target stayed in view; with its ``travel``, how far it drove), and the
@@ -81,6 +90,8 @@ def summarise(
         path_m=travel.path_m if travel is not None else None,
         turn_rad=travel.turn_rad if travel is not None else None,
         limit_s=limit,
+        world=config.world.engine,
+        odometry_drift=odometry.drift if odometry is not None else None,
     )
     return run_summary(result, controller, config, wall_s, clock="sim", sim=sim)
 
@@ -114,23 +125,26 @@ def simulate(
     ConfigError
         The start pose cannot see the wall at all.
     """
+    check_engine(config)
     camera = build_camera(config)
     world = World(camera, make_wall(config.scene), config.start.pose())
     check_start(config, world)
     rng = np.random.default_rng(config.random_seed)
-    sensor = build_sensor(config, world, rng)
+    physical = config.world.engine != "kinematic"
+    sim_scene = build_scene(config) if physical else None
+    physics = build_physics(config, world, sim_scene)
+    sensor = build_sensor(config, world, rng, sim_scene, physics)
     # the stop rule knows the wheels it drives: stepper wheels resolve whole steps, the
     # idealised continuous ones (the default) any move
     resolution = config.robot.resolution() if config.robot.whole_steps else None
     controller = make_controller(config.controller, camera, resolution, config.robot.drive().limit)
     kidnap = Kidnap.from_faults(config.faults)
     events = [kidnap] if kidnap is not None else []
-    drive = SimDrive(
-        world, config.robot.drive(), config.robot.whole_steps, events, slip(config.faults)
-    )
+    drive = build_drive(config, world, physics, events)
     watch = ViewWatch(world)
     travel = Travel()
-    shown: list[Observer] = [watch, travel]
+    odometry = Odometry()
+    shown: list[Observer] = [watch, travel, odometry]
     if progress:
         shown.append(ProgressBar(f"simulate ({config.fidelity})"))
     if video is not None:
@@ -145,6 +159,6 @@ def simulate(
     run = Run(info, sensor, controller, drive, timing, out_dir, figures, shown)
 
     def finish(result: RunResult, wall_s: float) -> RunSummary:
-        return summarise(config, result, world.pose, controller, wall_s, watch, travel)
+        return summarise(config, result, world.pose, controller, wall_s, watch, travel, odometry)
 
     return execute(run, finish)

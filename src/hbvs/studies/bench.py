@@ -12,7 +12,9 @@ fidelity: ``image`` with features matched on every frame (``[vision] frontend = 
 steps per second of wall time, building the world and the first full match included.
 
 JSON keys (stable): ``latency_ms.<W>x<H>.<sift|orb|tracking|baseline>.<median|p90>``,
-``sim_steps_per_s.<model|points|image|image_tracking>``, ``ratios.<W>x<H>.<sift_over_tracking|
+``sim_steps_per_s.<model|points|image|image_tracking>`` and, where MuJoCo runs,
+``sim_steps_per_s.<mujoco_points|mujoco_image|mujoco_physics>`` (the last in physics steps),
+``ratios.<W>x<H>.<sift_over_tracking|
 sift_over_baseline>``, ``ratios.image_tracking_over_image``, ``frames``, ``threads``.
 """
 
@@ -106,39 +108,74 @@ def latency(width: int, height: int, n: int) -> dict[str, dict[str, float]]:
     return {name: _stats(ts) for name, ts in times.items()}
 
 
-#: The simulations timed: key, fidelity, front end.
+#: The simulations timed: key, fidelity, front end, world engine.
 SIM_RUNS = (
-    ("model", "model", "tracking"),
-    ("points", "points", "tracking"),
-    ("image", "image", "features"),
-    ("image_tracking", "image", "tracking"),
+    ("model", "model", "tracking", "kinematic"),
+    ("points", "points", "tracking", "kinematic"),
+    ("image", "image", "features", "kinematic"),
+    ("image_tracking", "image", "tracking", "kinematic"),
+    ("mujoco_points", "points", "tracking", "mujoco"),
+    ("mujoco_image", "image", "tracking", "mujoco"),
 )
 
 
-def sim_speed(duration_s: float = 8.0) -> dict[str, float]:
-    """Simulated steps per second of a run from the report's start, per fidelity and front end
-    (no log; the world's building included).
+def sim_speed(duration_s: float = 8.0, mujoco: bool = True) -> dict[str, float]:
+    """Simulated steps per second of a run from the report's start, per fidelity, front end
+    and world engine (no log; the world's building included); with ``mujoco``, also the
+    MuJoCo world's physics steps per second (``mujoco_physics``, the robot driving, nothing
+    rendered).
     """
     from hbvs.config import resolve_config
     from hbvs.sim.run import simulate
 
     out = {}
-    for key, fidelity, frontend in SIM_RUNS:
+    for key, fidelity, frontend, engine in SIM_RUNS:
+        if engine == "mujoco" and not mujoco:
+            continue
         over = {"fidelity": fidelity, "loop": {"duration_s": duration_s}}
-        cfg = resolve_config(overrides={**over, "vision": {"frontend": frontend}})
+        over |= {"vision": {"frontend": frontend}, "world": {"engine": engine}}
+        cfg = resolve_config(overrides=over)
         t0 = time.perf_counter()
         s = simulate(cfg, None, figures=False)
         out[key] = s["iterations"] / (time.perf_counter() - t0)
+    if mujoco:
+        out["mujoco_physics"] = physics_speed()
     return out
 
 
+def physics_speed(steps: int = 5000) -> float:
+    """MuJoCo physics steps per second of wall time: the default world, the robot turning on a
+    curve at half its wheel speed (contacts active), nothing rendered.
+    """
+    from hbvs.config import resolve_config
+    from hbvs.sim.build import build_camera, build_physics, make_wall
+    from hbvs.sim.world import World
+
+    cfg = resolve_config(overrides={"world": {"engine": "mujoco"}})
+    world = World(build_camera(cfg), make_wall(cfg.scene), cfg.start.pose())
+    physics = build_physics(cfg, world)
+    assert physics is not None
+    physics.set_wheels(2.0, 3.0)
+    t0 = time.perf_counter()
+    physics.advance(steps * cfg.world.timestep_s)
+    return steps / (time.perf_counter() - t0)
+
+
 def run_bench(n_frames: int = 30, threads: int = 1) -> dict[str, Any]:
-    """Everything ``hbvs bench`` reports."""
+    """Everything ``hbvs bench`` reports (the MuJoCo world's speeds where it can run here)."""
+    from hbvs.core.errors import ConfigError
+    from hbvs.sim.gl import check_rendering
+
+    try:
+        check_rendering()
+        mujoco = True
+    except ConfigError:
+        mujoco = False
     previous = cv2.getNumThreads()
     cv2.setNumThreads(threads)
     try:
         lat = {f"{w}x{h}": latency(w, h, n_frames) for w, h in ((320, 240), (640, 480))}
-        speed = sim_speed()
+        speed = sim_speed(mujoco=mujoco)
     finally:
         cv2.setNumThreads(previous)
     ratios = {
@@ -177,4 +214,11 @@ def format_bench(res: dict[str, Any]) -> str:
         f"image {s['image_tracking']:.1f} (tracking), {s['image']:.1f} (features every frame; "
         f"tracking {res['ratios']['image_tracking_over_image']:.1f}x)"
     )
+    if "mujoco_image" in s:
+        lines.append(
+            f"MuJoCo world: simulated steps/s points {s['mujoco_points']:.0f}, image "
+            f"{s['mujoco_image']:.1f} (tracking); physics {s['mujoco_physics']:.0f} steps/s"
+        )
+    else:
+        lines.append("MuJoCo world: not measured (pip install 'hbvs[mujoco]' and an EGL/OSMesa)")
     return "\n".join(lines)
