@@ -88,3 +88,12 @@ def test_the_world_flags_are_for_simulation(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["simulate", "--floor-friction", "0"])
     assert exc.value.code == 2
+
+
+def test_a_camera_too_large_for_the_mujoco_world_is_refused_at_once(tmp_path, capsys):
+    config = tmp_path / "big.toml"
+    config.write_text("[camera]\nwidth = 8192\nheight = 4096\n")
+    out = tmp_path / "run"
+    assert main(["simulate", "--world", "mujoco", "--config", str(config), "--out", str(out)]) == 1
+    assert "at most 16.8 MP" in one_line_error(capsys)
+    assert not out.exists()

@@ -14,7 +14,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from hbvs.config.world import WorldConfig
-from hbvs.sim.mujoco_frames import mjcf, to_mujoco
+from hbvs.sim.mujoco_frames import matte_material, mjcf, to_mujoco
 
 #: Name of the sliding occluder's body.
 OCCLUDER = "occluder"
@@ -107,12 +107,4 @@ def _dots(asset: ET.Element, name: str, rng: np.random.Generator) -> None:
         width="64",
         height="64",
     )
-    ET.SubElement(
-        asset,
-        "material",
-        name=name,
-        texture=name,
-        specular="0",
-        shininess="0",
-        reflectance="0",
-    )
+    matte_material(asset, name)

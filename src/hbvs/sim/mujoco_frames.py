@@ -1,4 +1,4 @@
-"""Frames of the MuJoCo world, and its wheels.
+"""Frames of the MuJoCo world, its wheels, and the MJCF text both need.
 
 Frames. The target frame (x right, y down, z ahead, origin the target camera's centre) maps to
 MuJoCo's world frame (X ahead, Y left, Z up, the floor at ``Z = 0``) by
@@ -10,6 +10,7 @@ handedness is kept. A robot pose ``(x, z, phi)`` is the camera at ``(z, -x, h)``
 from __future__ import annotations
 
 import math
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,6 +60,23 @@ def mjcf(values: object) -> str:
     """Numbers as MJCF text."""
     arr = np.atleast_1d(np.asarray(values, dtype=float)).ravel()
     return " ".join(format(float(v), ".9g") for v in arr)
+
+
+def matte_material(asset: ET.Element, name: str, **attrs: str) -> str:
+    """A material of texture ``name`` with no highlight or reflection, into the MJCF
+    ``asset`` element; its name.
+    """
+    ET.SubElement(
+        asset,
+        "material",
+        name=name,
+        texture=name,
+        specular="0",
+        shininess="0",
+        reflectance="0",
+        **attrs,
+    )
+    return name
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,14 @@ from hbvs.config.world import WorldConfig
 from hbvs.core.camera import Camera
 from hbvs.core.errors import ConfigError
 from hbvs.sim.mujoco_clutter import add_clutter
-from hbvs.sim.mujoco_frames import Wheels, camera_quat, mjcf, to_mujoco, yaw_quat
+from hbvs.sim.mujoco_frames import (
+    Wheels,
+    camera_quat,
+    matte_material,
+    mjcf,
+    to_mujoco,
+    yaw_quat,
+)
 from hbvs.sim.scene import Scene, TexturedPlane
 
 #: Geom group of the robot's own parts: hidden from its camera, shown in pictures of the scene.
@@ -117,16 +124,7 @@ class _Builder:
         """A 2-D texture from an 8-bit grey image, and its matte material; the material's name."""
         self.assets[f"{name}.png"] = _png(np.ascontiguousarray(image))
         ET.SubElement(self.asset, "texture", name=name, type="2d", file=f"{name}.png")
-        ET.SubElement(
-            self.asset,
-            "material",
-            name=name,
-            texture=name,
-            specular="0",
-            shininess="0",
-            reflectance="0",
-        )
-        return name
+        return matte_material(self.asset, name)
 
     def plane(self, name: str, plane: TexturedPlane) -> None:
         """A textured plane as a one-sided quad facing the side the robot is on."""
@@ -172,16 +170,7 @@ class _Builder:
             self.assets["floor.png"] = _png(texture)
             ET.SubElement(self.asset, "texture", name="floor", type="2d", file="floor.png")
             reps = 2.0 * size_m * ppm / texture.shape[1]
-            ET.SubElement(
-                self.asset,
-                "material",
-                name="floor",
-                texture="floor",
-                texrepeat=mjcf([reps, reps]),
-                specular="0",
-                shininess="0",
-                reflectance="0",
-            )
+            matte_material(self.asset, "floor", texrepeat=mjcf([reps, reps]))
             attrs["material"] = "floor"
             attrs.pop("rgba")
         ET.SubElement(self.body, "geom", **attrs)
