@@ -63,10 +63,17 @@ class Physics:
         Lights and clutter (which move with time) and the camera's mount.
     wall_width_m : float
         The target wall's width: how far the occluder slides.
+
+    Attributes
+    ----------
+    mujoco : module
+        The ``mujoco`` package, imported with an offscreen backend (:mod:`hbvs.sim.gl`).
+    model, data : mujoco.MjModel, mujoco.MjData
+        The compiled model and its state.
     """
 
     def __init__(self, scene: MujocoScene, world: WorldConfig, wall_width_m: float = 1.0) -> None:
-        mujoco = self._mj = load_mujoco()
+        mujoco = self.mujoco = load_mujoco()
         self.model = mujoco.MjModel.from_xml_string(scene.xml, scene.assets)
         self.data = mujoco.MjData(self.model)
         self.height_m = scene.height_m
@@ -117,7 +124,11 @@ class Physics:
         q[self._qpos : self._qpos + 3] = (X, Y, q[self._qpos + 2])
         q[self._qpos + 3 : self._qpos + 7] = yaw_quat(pose.phi)
         self.data.qvel[self._qvel : self._qvel + 6] = 0.0
-        self._mj.mj_forward(self.model, self.data)
+        self.mujoco.mj_forward(self.model, self.data)
+
+    def body_position(self) -> np.ndarray:
+        """The robot body's origin (below the axle's centre), MuJoCo frame, metres."""
+        return self.data.xpos[self._body].copy()
 
     def wheel_angles(self) -> tuple[float, float]:
         """The wheels' joint angles ``(left, right)``, radians (forward positive)."""
@@ -137,7 +148,7 @@ class Physics:
         n = max(1, math.ceil(dt / self.config.timestep_s - 1e-9))
         self.model.opt.timestep = dt / n
         for _ in range(n):
-            self._mj.mj_step(self.model, self.data)
+            self.mujoco.mj_step(self.model, self.data)
             self._animate()
 
     def _animate(self) -> None:
@@ -269,7 +280,7 @@ class MujocoRenderer:
         m, d = p.model, p.data
         m.cam_pos[p.camera_id] = to_mujoco(np.array([pose.x, 0.0, pose.z]), p.height_m)
         m.cam_quat[p.camera_id] = camera_quat(pose.phi)
-        p._mj.mj_camlight(m, d)
+        p.mujoco.mj_camlight(m, d)
         self._gl.update_scene(d, camera=p.camera_id, scene_option=self._option)
         rgb = self._gl.render()
         return cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY).astype(np.float32)
@@ -300,7 +311,7 @@ class MujocoRenderer:
         try:
             cam = mujoco.MjvCamera()
             cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-            body = p.data.xpos[p._body]
+            body = p.body_position()
             cam.lookat[:] = (0.5 * (body[0] + 0.5), 0.5 * body[1], 0.08)
             cam.distance, cam.azimuth, cam.elevation = 1.2, 25.0, -30.0
             option = mujoco.MjvOption()
