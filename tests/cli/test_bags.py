@@ -319,3 +319,29 @@ def test_bag_options_are_checked_before_any_work(tmp_path, capsys, monkeypatch):
     assert main(["replay", str(image_bag_path), "--target", str(image_bag_path)]) == 1
     assert "pip install 'hbvs[bags]'" in capsys.readouterr().err
     assert not (tmp_path / "o").exists() and not (tmp_path / "b").exists()
+
+
+def test_a_replayed_bag_that_lost_frames_says_so_once_and_counts_them(tmp_path, capsys):
+    import cv2
+
+    from hbvs.core.geometry import Pose
+
+    from ..scenes import CAMERA, image
+    from ..sources.test_bag import gappy_bag
+
+    views = [image("wall", Pose.from_degrees(0.12, -0.40, 20 - 0.1 * k)) for k in range(20)]
+    gappy_bag(tmp_path / "bag", lambda k: k % 3 != 1, views, CAMERA)
+    cv2.imwrite(str(tmp_path / "t.png"), image("wall", Pose(0.0, 0.0, 0.0)))
+    argv = ["replay", str(tmp_path / "bag"), "--target", str(tmp_path / "t.png"), "--json"]
+    code = main([*argv, "--out", str(tmp_path / "o")])
+    out = capsys.readouterr()
+    assert code == EXIT_NOT_REACHED, out.err
+    lines = out.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("warning: the images on /cam/image_raw miss 6")
+    frames_seen = json.loads(out.out)["camera_frames"]
+    assert frames_seen["expected"] == 19 and frames_seen["missing"] == 6
+    whole = tmp_path / "whole"
+    gappy_bag(whole, lambda k: True, views, CAMERA)
+    assert main([*argv[:1], str(whole), *argv[2:], "--out", str(tmp_path / "w")]) == 3
+    out = capsys.readouterr()
+    assert "warning" not in out.err and json.loads(out.out)["camera_frames"]["missing"] == 0

@@ -19,10 +19,16 @@ import sys
 import tomllib
 from pathlib import Path
 
+import cv2
+import numpy as np
 import pytest
 
+from hbvs.config import resolve_config
 from hbvs.core.camera import Camera
 from hbvs.core.camera_files import save_camera
+from hbvs.core.geometry import Pose
+from hbvs.sim.build import build_camera, build_scene
+from hbvs.sim.render import Renderer, SensorEffects
 
 from ..ros2.rosenv import ros_python as find_ros_python
 from ..support import ROOT
@@ -46,15 +52,16 @@ def unshare() -> list[str]:
     return ["unshare", "-n"] if os.geteuid() == 0 else ["unshare", "-rn"]
 
 
-def closed_loop(ros_python, tmp_path, node, hbvs, interrupt=None) -> dict:
+def closed_loop(ros_python, tmp_path, node, hbvs, interrupt=None, env=None) -> dict:
     """Run the node and ``hbvs`` in a fresh network namespace (``interrupt``: a signal to send
-    hbvs once the robot drives); what they did."""
+    hbvs once the robot drives; ``env``: variables for both); what they did."""
     tmp_path.mkdir(parents=True, exist_ok=True)
     spec = {"dir": str(tmp_path), "node": node, "hbvs": hbvs, "interrupt": interrupt is not None}
+    spec["env"] = env or {}
     if interrupt is not None:
         spec["signal"] = int(interrupt)
     (tmp_path / "spec.json").write_text(json.dumps(spec))
-    env = {
+    env = environ = {
         **os.environ,
         "PYTHONPATH": str(ROOT / "src"),
         "ROS_LOG_DIR": str(tmp_path / "ros_log"),
@@ -62,8 +69,9 @@ def closed_loop(ros_python, tmp_path, node, hbvs, interrupt=None) -> dict:
     }
     for name in ("PYTHONHOME", "_ROS_WHEELS_BOOTSTRAP_COMPLETE", "VIRTUAL_ENV"):
         env.pop(name, None)
+    env.pop("FASTDDS_BUILTIN_TRANSPORTS", None)  # the middleware's default unless a test says
     cmd = [*unshare(), str(ros_python), str(RUNNER), str(tmp_path / "spec.json")]
-    res = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=400)
+    res = subprocess.run(cmd, capture_output=True, text=True, env=environ, timeout=400)
     assert res.returncode == 0, res.stdout + res.stderr
     out = json.loads(res.stdout)
     assert out["node"] is not None, out["node_stderr"]
@@ -247,3 +255,74 @@ def test_hbvs_repeats_a_route_on_a_ros2_robot_and_ends_stopped_at_its_last_key(
     commands = out["node"]["commands"]
     assert commands[-1][1:] == [0.0, 0.0]  # the last command stopped it
     assert "warning" not in out["stderr"]  # the route's calibration is camera_info's
+
+
+# Real time, as deployed: the camera publishes at 10 Hz on the wall clock, best effort (the
+# sensor-data QoS), whatever hbvs does; the robot moves at the command it holds.
+REALTIME = ["--start", START, "--encoding", "bgra8", "--best-effort", "--fps", "10"]
+
+
+def test_a_best_effort_640x480_camera_homes_in_real_time_over_large_data(
+    ros_python, world, tmp_path
+):
+    """640x480 bgra8 (1.2 MB a frame) best effort: with Fast DDS's LARGE_DATA transports on
+    both sides the frames arrive and the robot homes."""
+    d, _ = world
+    hbvs = hbvs_run(d, tmp_path / "run", "--robot", "ros2", "--camera", "ros2")
+    env = {"FASTDDS_BUILTIN_TRANSPORTS": "LARGE_DATA"}
+    out = closed_loop(ros_python, tmp_path, REALTIME, hbvs, env=env)
+    summary = assert_homed_and_stopped(out)
+    frames = summary["camera_frames"]
+    assert frames["received"] >= 0.5 * frames["published"] > 0, frames
+
+
+#: The e-puck's 160x120 camera and the settings that home with it.
+SMALL = ROOT / "examples" / "epuck2_wifi.toml"
+
+
+@pytest.fixture(scope="module")
+def small_world(tmp_path_factory):
+    """The default scene seen by the e-puck's 160x120 camera: the target image."""
+    d = tmp_path_factory.mktemp("small")
+    cfg = resolve_config(SMALL)
+    renderer = Renderer(
+        build_scene(cfg).scene,
+        build_camera(cfg),
+        SensorEffects(noise_std=2.0),
+        np.random.default_rng(0),
+    )
+    cv2.imwrite(str(d / "target.png"), renderer.render(Pose(0.0, 0.0, 0.0)))
+    return d
+
+
+def test_a_best_effort_160x120_camera_homes_in_real_time_over_the_default_transport(
+    ros_python, small_world, tmp_path
+):
+    """The e-puck's image size (77 kB in bgra8) best effort over the default transport."""
+    node = [*REALTIME, "--config", str(SMALL)]
+    hbvs = hbvs_run(small_world, tmp_path / "run", "--robot", "ros2", "--camera", "ros2")
+    hbvs += ["--config", str(SMALL)]
+    summary = assert_homed_and_stopped(closed_loop(ros_python, tmp_path, node, hbvs))
+    frames = summary["camera_frames"]
+    assert frames["received"] >= 0.5 * frames["published"] > 0, frames
+
+
+def test_a_best_effort_640x480_camera_over_the_default_transport_ends_with_the_diagnosis(
+    ros_python, world, tmp_path
+):
+    """Over the default transport most 1.2 MB frames are lost (UDP fragments overflow the
+    socket buffer): hbvs stops the robot and says so, with the remedy, in one line."""
+    d, _ = world
+    hbvs = hbvs_run(d, tmp_path / "run", "--robot", "ros2", "--camera", "ros2")
+    out = closed_loop(ros_python, tmp_path, REALTIME, hbvs)
+    summary = json.loads(out["stdout"])
+    assert out["code"] == 1 and summary["stop_reason"] == "camera lost", out["stderr"]
+    lines = out["stderr"].strip().splitlines()
+    assert len(lines) == 1, lines
+    assert "frames published on /image_raw" in lines[0], lines
+    assert "% lost" in lines[0] and "FASTDDS_BUILTIN_TRANSPORTS=LARGE_DATA" in lines[0], lines
+    assert summary["robot_stop"] == "confirmed" or summary["robot_stop"] == "sent", summary
+    frames = summary["camera_frames"]
+    assert frames["lost"] > frames["received"], frames
+    commands = out["node"]["commands"]
+    assert not commands or commands[-1][1:] == [0.0, 0.0], commands[-3:]

@@ -9,13 +9,15 @@ node and prints one JSON object: hbvs's exit code, stdout and stderr, when it wa
 
 SPEC.json holds ``node`` (the node's arguments), ``hbvs`` (hbvs's arguments), ``dir`` (a work
 folder), and optionally ``interrupt`` (send ``signal``, default SIGINT, to hbvs one second
-after the robot got its first non-zero command) and ``timeout_s``.
+after the robot got its first non-zero command), ``timeout_s`` and ``env`` (variables set for
+both the node and hbvs, e.g. ``FASTDDS_BUILTIN_TRANSPORTS``).
 """
 
 from __future__ import annotations
 
 import fcntl
 import json
+import os
 import signal
 import socket
 import struct
@@ -49,9 +51,12 @@ def wait_ready(node: subprocess.Popen, ready: Path, timeout_s: float) -> None:
         time.sleep(0.05)
 
 
-def run_hbvs(args: list[str], interrupt_when: Path | None, signum: int, timeout_s: float) -> dict:
+def run_hbvs(
+    args: list[str], interrupt_when: Path | None, signum: int, timeout_s: float, env: dict
+) -> dict:
     hbvs = subprocess.Popen(
         [sys.executable, "-m", "hbvs", *args],
+        env=env,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -80,8 +85,10 @@ def main() -> None:
     loopback_up()
     ready, report, driving = work / "node.ready", work / "node.json", work / "node.driving"
     files = ["--ready", str(ready), "--out", str(report), "--driving", str(driving)]
+    env = {**os.environ, **spec.get("env", {})}
     node = subprocess.Popen(
         [sys.executable, str(NODE), *spec["node"], *files],
+        env=env,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
     )
@@ -89,7 +96,7 @@ def main() -> None:
         wait_ready(node, ready, 120.0)
         interrupt = driving if spec.get("interrupt") else None
         signum = int(spec.get("signal", signal.SIGINT))
-        result = run_hbvs(spec["hbvs"], interrupt, signum, spec.get("timeout_s", 240))
+        result = run_hbvs(spec["hbvs"], interrupt, signum, spec.get("timeout_s", 240), env)
     finally:
         node.send_signal(signal.SIGTERM)
         try:

@@ -11,7 +11,8 @@ clock every process on the machine shares), the frames published, when the camer
 With ``--lockstep DT`` the robot is synchronous instead, so that a loaded machine cannot spoil
 the loop: each command moves it for exactly DT seconds and is followed by a frame of the new
 view (and a frame goes out whenever none went out for a while, so a lost frame does not stall
-the loop). Without it, the robot moves in real time at the last command held.
+the loop). Without it, the robot moves in real time at the last command held, and frames go
+out at ``--fps`` on the wall clock whatever the subscriber does (as a camera driver's do).
 """
 
 from __future__ import annotations
@@ -59,6 +60,7 @@ def parse() -> argparse.Namespace:
     p.add_argument("--format", default=None, help="CompressedImage format field")
     p.add_argument("--info", choices=["calibrated", "uncalibrated", "none"], default="calibrated")
     p.add_argument("--fps", type=float, default=15.0)
+    p.add_argument("--config", type=Path, default=None, help="an hbvs config (camera, scene)")
     p.add_argument("--cmd-timeout", type=float, default=1.0)
     p.add_argument(
         "--camera-dies", type=float, default=None, metavar="S", help="S s after it first moves"
@@ -82,7 +84,7 @@ class SimRobot:
 
     def __init__(self, args: argparse.Namespace) -> None:
         self.args = args
-        cfg = resolve_config()
+        cfg = resolve_config(args.config)
         self.camera = build_camera(cfg)
         scene = arena_scene(cfg.route.arena) if args.scene == "arena" else build_scene(cfg).scene
         self.renderer = Renderer(

@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
+import time
+import warnings
+
 import numpy as np
 import pytest
 
+from hbvs.core.errors import HbvsWarning
+from hbvs.core.measurement import Measurement
 from hbvs.runtime.loop import LoopTiming, run_loop
 from hbvs.runtime.sensor import CameraSensor
+from hbvs.sources.frame_tally import FrameTally
+from hbvs.vision.estimator import Estimate
 
 from .test_loop import ConstantController, FakeDrive
 
@@ -42,3 +49,44 @@ def test_an_unusable_frame_ends_the_run_as_camera_lost(frame, words):
     res = run_loop(sensor, ConstantController(), drive, LoopTiming(0.1, 0, 60, 1))
     assert res.stop_reason == "camera lost" and words in res.message
     assert drive.applied == [] and drive.stops == 1
+
+
+class TalliedSource(OneFrameSource):
+    """A frame every read, and a tally of a camera publishing at ``hz`` for the last 3 s."""
+
+    def __init__(self, frame, hz):
+        super().__init__(frame)
+        self.tally = FrameTally("/image_raw")
+        now = time.monotonic()
+        for k in range(round(3 * hz)):
+            t = now - 3.0 + k / hz
+            self.tally.info(t, stamp=t)
+            self.tally.image(t, frame.nbytes)
+
+
+class Blind:
+    camera = None
+
+    def estimate(self, image, t):
+        return Estimate(Measurement.invalid(t, "no target"))
+
+
+@pytest.mark.parametrize(("hz", "warned"), [(3.0, True), (9.0, False)])
+def test_a_camera_slower_than_the_loop_is_said_once(hz, warned):
+    frame = np.zeros((8, 8), np.uint8)
+    sensor = CameraSensor(TalliedSource(frame, hz), Blind(), loop_hz=10.0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for _ in range(3):
+            sensor.sense(0.0)
+    said = [str(w.message) for w in caught if issubclass(w.category, HbvsWarning)]
+    if warned:
+        assert len(said) == 1 and "publishes 3 frames/s, slower than the loop's 10 Hz" in said[0]
+    else:
+        assert said == []
+    assert sensor.camera_frames() == {
+        "received": round(3 * hz),
+        "published": round(3 * hz),
+        "lost": 0,
+    }
+    assert CameraSensor(OneFrameSource(frame), Blind()).camera_frames() is None

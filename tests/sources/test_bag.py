@@ -256,3 +256,26 @@ def test_a_bag_damaged_mid_way_ends_the_frames_with_one_line(tmp_path):
             source.read()
             read += 1
     assert 0 < read < 12 and source.error == str(caught.value) and "\n" not in source.error
+
+
+def gappy_bag(path, keep, images=None, camera=CAMERA):
+    """Twenty frames of a 10 Hz camera (``images``, default random), only those ``keep(k)``
+    recorded (each with its camera_info)."""
+    out = []
+    for k, img in enumerate(images or frames(20)):
+        ns = 5 * 10**9 + k * 10**8
+        if keep(k):
+            out.append(("/cam/image_raw", msgs.IMAGE, ns, image_msg(img, ns, "mono8")))
+            out.append(("/cam/camera_info", msgs.CAMERA_INFO, ns, info_msg(camera, ns)))
+    return write_bag(path, out)
+
+
+def test_the_frames_a_recording_lost_are_counted_by_their_stamps(tmp_path):
+    source = BagSource(gappy_bag(tmp_path / "bag", lambda k: k % 3 != 1))
+    assert len(_all(source)) == 13  # 0, 2, 3, 5, 6, ... 17, 18
+    gaps = source.frame_gaps()
+    assert gaps.frames == 13 and gaps.expected == 19 and gaps.missing == 6
+    assert gaps.longest_gap_s == pytest.approx(0.2)
+    whole = BagSource(gappy_bag(tmp_path / "whole", lambda k: True))
+    _all(whole)
+    assert whole.frame_gaps().missing == 0

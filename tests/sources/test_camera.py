@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import errno
 import os
+import threading
 
 import cv2
 import numpy as np
@@ -107,3 +108,30 @@ def test_recorded_frames_that_cannot_be_written_are_errors(tmp_path):
     with pytest.raises(InputError, match="cannot record frames"):
         FrameRecorder("/proc/rec")
     assert cv2.imread(str(tmp_path / "rec" / "frame_000000.png")) is None
+
+
+class SilentSource:
+    """A camera whose frames never arrive; it may know why (a ROS 2 camera's tally)."""
+
+    def __init__(self, why):
+        self.why = why
+        self.closed = threading.Event()
+
+    def read(self):
+        self.closed.wait(5.0)
+        raise InputError("closed")
+
+    def diagnosis(self):
+        return self.why
+
+    def close(self):
+        self.closed.set()
+
+
+@pytest.mark.parametrize("why", [None, "2 of 40 frames published on /image_raw arrived"])
+def test_a_camera_that_falls_silent_says_why_when_its_source_knows(why):
+    with LatestFrame(SilentSource(why), timeout=0.2) as frames:
+        with pytest.raises(InputError) as err:
+            frames.read()
+    expected = "no fresh camera frame within 0.2 s"
+    assert str(err.value) == (f"{expected}: {why}" if why else expected)

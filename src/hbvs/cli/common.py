@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -31,11 +32,17 @@ def report_real_run(summary: Any, run_dir: Path, as_json: bool) -> int:
     """
     import json
 
+    from hbvs.runtime.loop import StopReason
+
+    fault = StopReason(summary.stop_reason).fault
     if as_json:
         print(json.dumps(summary.as_dict(), indent=2))
     else:
-        print(f"ended {summary.stop_reason} after {summary.end_time_s:.1f} s: {summary.message}")
+        said = "" if fault else f": {summary.message}"
+        print(f"ended {summary.stop_reason} after {summary.end_time_s:.1f} s{said}")
         print(f"run folder: {run_dir}")
+    if fault:  # what went wrong, on the error stream (the summary has it too)
+        print(f"error: {summary.message}", file=sys.stderr)
     check_stopped(summary.robot_stop)
     return exit_status(summary)
 

@@ -262,7 +262,8 @@ def repeat_on_robot(
             last = route.keys[-1].pose
             pose = follower.state.pose
             estimate = relative_pose(last, pose) if pose is not None else None
-            real = RealOutcome(estimate, frames[0])
+            tally = getattr(source, "tally", None)  # a ROS 2 camera counts its frames
+            real = RealOutcome(estimate, frames[0], None, tally.totals() if tally else None)
             return run_summary(result, follower, config, wall_s, real=real)
 
         summary = execute(run, summarise)

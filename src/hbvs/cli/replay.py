@@ -89,6 +89,18 @@ def _open_source(args: argparse.Namespace, config: Any) -> tuple[Any, Any, dict[
     return source, camera, {"inputs": inputs, "folders": [path]}
 
 
+def _warn_gaps(source: object) -> None:
+    """One warning when a bag's frames miss many of the camera's by their stamps."""
+    import warnings
+
+    from hbvs.core.errors import HbvsWarning
+    from hbvs.sources.frame_tally import gap_message
+
+    gaps = getattr(source, "frame_gaps", None)
+    if callable(gaps) and (message := gap_message(source.topic, gaps())):
+        warnings.warn(message, HbvsWarning, stacklevel=2)
+
+
 def run(args: argparse.Namespace) -> int:
     """``hbvs replay``."""
     from hbvs.control.factory import make_controller
@@ -125,6 +137,7 @@ def run(args: argparse.Namespace) -> int:
                 raise InputError(source.error)
     finally:
         source.close()
+    _warn_gaps(source)
     if args.json:
         print(json.dumps(summary.as_dict(), indent=2))
     else:

@@ -91,9 +91,10 @@ def teach_on_robot(args: argparse.Namespace, config: Any) -> int:
         run = Run(info, sensor, driver, drive, timing, run_dir.path, False, shown)
 
         def summarise(result: Any, wall_s: float) -> Any:
-            summary = run_summary(
-                result, driver, config, wall_s, real=RealOutcome(None, sensor.frames)
-            )
+            tally = getattr(source, "tally", None)  # a ROS 2 camera counts its frames
+            counted = tally.totals() if tally is not None else None
+            real = RealOutcome(None, sensor.frames, None, counted)
+            summary = run_summary(result, driver, config, wall_s, real=real)
             route = teacher.route
             state = {
                 **summary.state,

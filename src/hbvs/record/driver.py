@@ -130,6 +130,8 @@ def run_session(
     """
     info = RunInfo(config, sensor.estimator.camera, sensor.estimator.target_image, False)
     timing = LoopTiming.from_config(config.loop, realtime=realtime)
+    if realtime and sensor.loop_hz is None:  # a camera slower than the loop is reported
+        sensor.loop_hz = 1.0 / timing.period_s
     run = Run(info, sensor, controller, drive, timing, out_dir, figures, observers, clock)
 
     def summarise(result: RunResult, wall_s: float) -> RunSummary:
@@ -140,6 +142,7 @@ def run_session(
             estimated_pose(last, d_hat),
             sensor.frames,
             tuple(skipped) if skipped is not None else None,
+            sensor.camera_frames(),
         )
         return run_summary(result, controller, config, wall_s, real=real)
 

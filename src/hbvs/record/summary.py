@@ -131,11 +131,15 @@ class RealOutcome:
         Camera frames read.
     frames_skipped : tuple of str or None
         Recorded frames left out as bad (a replay), ``None`` for a live camera.
+    camera_frames : Mapping or None
+        Frames published, received and lost on the way (a ROS 2 camera: ``published``,
+        ``received``, ``lost``; a bag: its stamps' ``expected`` and ``missing``), or ``None``.
     """
 
     final_estimate: Pose | None
     frames: int
     frames_skipped: tuple[str, ...] | None = None
+    camera_frames: Mapping[str, Any] | None = None
 
     def as_dict(self) -> dict[str, Any]:
         """The summary fields of a real run, as in ``summary.json``."""
@@ -146,6 +150,8 @@ class RealOutcome:
         }
         if self.frames_skipped is not None:
             out["frames_skipped"] = list(self.frames_skipped)
+        if self.camera_frames is not None:
+            out["camera_frames"] = dict(self.camera_frames)
         return out
 
 

@@ -5,11 +5,14 @@ estimator built on the target image.
 from __future__ import annotations
 
 import time
+import warnings
 
+from hbvs.core.errors import HbvsWarning
 from hbvs.core.imageio import check_image
 from hbvs.core.measurement import Measurement
 from hbvs.runtime.step import Sight
 from hbvs.sources.camera import Source
+from hbvs.sources.frame_tally import SLOW_FRACTION, slow_camera_message
 from hbvs.vision.estimator import Estimate, Estimator
 
 
@@ -22,13 +25,19 @@ class CameraSensor:
         Where images come from (a :class:`~hbvs.sources.camera.LatestFrame` for a live camera).
     estimator : Estimator
         The front end, built on the target image.
+    loop_hz : float, optional
+        The rate of a real-time loop: a source that counts its frames (a ROS 2 camera) and
+        publishes under :data:`~hbvs.sources.frame_tally.SLOW_FRACTION` of it gets one
+        :class:`~hbvs.core.errors.HbvsWarning` saying so.
     """
 
-    def __init__(self, source: Source, estimator: Estimator) -> None:
+    def __init__(self, source: Source, estimator: Estimator, loop_hz: float | None = None) -> None:
         self.source = source
         self.estimator = estimator
+        self.loop_hz = loop_hz
         self.last_estimate: Estimate | None = None
         self.frames = 0
+        self._said_slow = False
 
     def sense(self, t: float) -> Sight:
         """Read a frame and estimate; source errors (and unusable frames: ``None``, a wrong
@@ -47,7 +56,28 @@ class CameraSensor:
         # recorded frame is as old as the replay wants: none)
         if received:
             m = m.with_latency(time.monotonic() - received)
+        self._check_rate()
         return Sight(m, image, estimate)
+
+    def _check_rate(self) -> None:
+        """Warn once when the camera publishes slower than the loop runs."""
+        tally = getattr(self.source, "tally", None)
+        if tally is None or self.loop_hz is None or self._said_slow:
+            return
+        rate = tally.rate_hz(time.monotonic())
+        if rate is not None and rate < SLOW_FRACTION * self.loop_hz:
+            self._said_slow = True
+            warnings.warn(slow_camera_message(tally.topic, rate, self.loop_hz), HbvsWarning, 2)
+
+    def camera_frames(self) -> dict | None:
+        """The frames the source counted: published, received and lost (a ROS 2 camera), or
+        expected and missing by their stamps (a bag); ``None`` when it counts none.
+        """
+        tally = getattr(self.source, "tally", None)
+        if tally is not None:
+            return tally.totals()
+        gaps = getattr(self.source, "frame_gaps", None)
+        return gaps().as_dict() if callable(gaps) else None
 
     def measure(self, t: float) -> Measurement:
         """The measurement of :meth:`sense`."""

@@ -27,6 +27,7 @@ from hbvs.core.lifetime import Closing
 from hbvs.robot.ros2_convert import camera_from_info, compressed_to_array, image_to_array
 from hbvs.robot.ros2_topics import info_beside
 from hbvs.sources import bag_msgs as msgs
+from hbvs.sources.frame_tally import StampGaps, stamp_gaps
 from hbvs.sources.frames import BadFrame
 from hbvs.sources.ros2 import choose_calibration
 
@@ -105,6 +106,8 @@ class BagSource(Closing):
         self._messages: Iterator[tuple[Any, int, bytes]] | None = None
         self._index = 0
         self._t0: int | None = None
+        #: The stamps of the frames read (nanoseconds), for :meth:`frame_gaps`.
+        self.stamps_ns: list[int] = []
 
     def _open(self) -> Any:
         from rosbags.highlevel import AnyReader
@@ -246,8 +249,15 @@ class BagSource(Closing):
                 continue
             ns = stamp or log_ns
             self._t0 = ns if self._t0 is None else self._t0
+            self.stamps_ns.append(ns)
             return (ns - self._t0) / 1e9, image
         raise SourceEnded(f"end of the bag's frames ({self._index} on {self.topic} in {self.path})")
+
+    def frame_gaps(self) -> StampGaps:
+        """The frames missing between the stamps of those read (a recording that lost frames
+        on the way: :func:`~hbvs.sources.frame_tally.stamp_gaps`).
+        """
+        return stamp_gaps(np.asarray(self.stamps_ns, dtype=float) / 1e9)
 
     @property
     def first_stamp_ns(self) -> int | None:

@@ -134,7 +134,9 @@ class LatestFrame(Closing):
     """Capture in its own thread; :meth:`read` returns the freshest frame and drops stale ones.
 
     ``read`` waits for a frame newer than the last one returned (at most ``timeout`` seconds),
-    so the loop never works twice on the same image and never falls behind the camera.
+    so the loop never works twice on the same image and never falls behind the camera. When
+    it waits in vain and the source can say why (its ``diagnosis()``: frames lost on the way,
+    a ROS 2 camera), the message says it too.
 
     Parameters
     ----------
@@ -156,6 +158,8 @@ class LatestFrame(Closing):
         self._taken = 0
         self.dropped = 0
         self._error: Exception | None = None
+        #: The source's :class:`~hbvs.sources.frame_tally.FrameTally`, if it keeps one.
+        self.tally = getattr(source, "tally", None)
         self._running = True
         self._thread = threading.Thread(target=self._run, name="capture", daemon=True)
         self._thread.start()
@@ -192,8 +196,15 @@ class LatestFrame(Closing):
             if self._error is not None:
                 raise InputError(str(self._error))
             if not ok:
-                raise InputError(f"no fresh camera frame within {self.timeout:g} s")
+                why = self._diagnosis()
+                raise InputError(
+                    f"no fresh camera frame within {self.timeout:g} s" + (f": {why}" if why else "")
+                )
             raise InputError("the camera stopped")
+
+    def _diagnosis(self) -> str | None:
+        diagnosis = getattr(self.source, "diagnosis", None)
+        return diagnosis() if callable(diagnosis) else None
 
     def close(self) -> None:
         """Stop the capture thread and the source."""

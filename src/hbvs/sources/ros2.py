@@ -35,6 +35,7 @@ from hbvs.robot.ros2_convert import (
     image_to_array,
 )
 from hbvs.robot.ros2_topics import Ros2Options, is_compressed, is_ros2_spec
+from hbvs.sources.frame_tally import FrameTally, loss_message
 
 #: With a calibration file, how long to wait for camera_info to compare it with, seconds.
 COMPARE_WAIT_S = 2.0
@@ -148,9 +149,16 @@ class Ros2ImageSource(Closing):
         self._msg: Any = None
         self._info: Any = None
         self._fresh = False
+        #: Frames received against frames published (:class:`FrameTally`).
+        self.tally = FrameTally(topic)
         kind = CompressedImage if self.compressed else Image
         self.reliable = publishers_all_reliable(self.node, topic, discover_s)
-        self.node.create_subscription(kind, topic, self._on_image, _qos(self.reliable, 2))
+        qos = _qos(self.reliable, 2)
+        events = _lost_events(self._on_lost)
+        try:
+            self.node.create_subscription(kind, topic, self._on_image, qos, event_callbacks=events)
+        except Exception:  # a middleware without lost-message events: camera_info still counts
+            self.node.create_subscription(kind, topic, self._on_image, qos)
         if info_topic:
             self.node.create_subscription(CameraInfo, info_topic, self._on_info, _qos(False, 2))
 
@@ -158,24 +166,49 @@ class Ros2ImageSource(Closing):
         with self._lock:
             self._msg = msg
             self._fresh = True
+            self.tally.image(time.monotonic(), len(msg.data))
 
     def _on_info(self, msg: Any) -> None:
         with self._lock:
             self._info = msg
+            self.tally.info(time.monotonic(), _stamp(msg))
 
-    def _spin_until(self, ready: Callable[[], bool], seconds: float) -> bool:
+    def _on_lost(self, info: Any) -> None:
+        with self._lock:
+            self.tally.lost(time.monotonic(), int(info.total_count_change))
+
+    def _check_loss(self) -> None:
+        with self._lock:
+            loss = self.tally.loss(time.monotonic())
+        if loss is not None:
+            raise InputError(loss_message(self.topic, loss))
+
+    def _spin_until(
+        self, ready: Callable[[], bool], seconds: float, watch_loss: bool = False
+    ) -> bool:
         end = time.monotonic() + seconds
         while not ready():
+            if watch_loss:
+                self._check_loss()
             if time.monotonic() >= end:
                 return False
             self._executor.spin_once(timeout_sec=0.05)
         return True
 
     def read(self) -> tuple[float, np.ndarray]:
-        """The next image (its header stamp in seconds, the image); :class:`InputError` when
-        none arrives within ``timeout`` or it cannot be decoded.
+        """The next image (its header stamp in seconds, the image).
+
+        Raises
+        ------
+        InputError
+            Most frames published over the tally's window were lost (how many, and what to
+            do); none arrived within ``timeout``; it cannot be decoded.
         """
-        if not self._spin_until(lambda: self._fresh, self.timeout):
+        if not self._spin_until(lambda: self._fresh, self.timeout, watch_loss=True):
+            with self._lock:
+                loss = self.tally.window(time.monotonic())
+            if loss.lost:
+                raise InputError(loss_message(self.topic, loss))
             kind = "CompressedImage" if self.compressed else "Image"
             raise InputError(
                 f"no image on the ROS 2 topic {self.topic} ({kind}) within {self.timeout:g} s: "
@@ -183,9 +216,17 @@ class Ros2ImageSource(Closing):
             )
         with self._lock:
             msg, self._fresh = self._msg, False
+        self._check_loss()
         image = compressed_to_array(msg) if self.compressed else image_to_array(msg)
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        return stamp, image
+        return _stamp(msg), image
+
+    def diagnosis(self) -> str | None:
+        """What the tally says of the frames missing over its window (how many arrived of how
+        many published, and the remedy), or ``None`` when none is known lost.
+        """
+        with self._lock:
+            loss = self.tally.window(time.monotonic())
+        return loss_message(self.topic, loss) if loss.lost else None
 
     def camera(self, wait_s: float) -> tuple[bool, Camera | None]:
         """Wait up to ``wait_s`` for camera_info: ``(arrived, calibration)``; the calibration is
@@ -211,6 +252,20 @@ class Ros2ImageSource(Closing):
             self.node.destroy_node()
         except Exception:
             pass
+
+
+def _stamp(msg: Any) -> float:
+    """A message's header stamp, seconds."""
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+def _lost_events(callback: Callable[[Any], None]) -> Any:
+    """Subscription event callbacks with ``message_lost`` (rclpy's, of any release)."""
+    try:
+        from rclpy.event_handler import SubscriptionEventCallbacks
+    except ImportError:  # before Iron
+        from rclpy.qos_event import SubscriptionEventCallbacks
+    return SubscriptionEventCallbacks(message_lost=callback)
 
 
 def open_ros2_camera(
