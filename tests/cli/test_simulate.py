@@ -172,3 +172,20 @@ def test_a_setup_failure_leaves_no_run_folder(tmp_path, capsys):
     assert main(args) == 1
     assert "cannot see the wall" in one_line_error(capsys)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_full_standard_output_is_one_line_and_keeps_the_run(tmp_path):
+    """``> /dev/full``: the summary cannot be printed; one line says so, the run folder stays."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "run"
+    argv = ["simulate", "--fidelity", "model", "--duration", "1", "--no-figures", "--out", str(out)]
+    with open("/dev/full", "w") as full:
+        res = subprocess.run(
+            [sys.executable, "-m", "hbvs", *argv], stdout=full, stderr=subprocess.PIPE, text=True
+        )
+    assert res.returncode == 1, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "No space left on device" in lines[0], lines
+    assert (out / "summary.json").is_file() and (out / "log.csv").is_file()

@@ -76,6 +76,8 @@ CALIBRATIONS = {
     "alias_bomb": ALIAS_BOMB,
     "empty": "",
     "bool_data": ROS.format("[true, 0, 319.5, 0, 500, 239.5, 0, 0, 1]"),
+    "focal_absurd": ROS.format("[1.0e+300, 0, 319.5, 0, 1.0e+300, 239.5, 0, 0, 1]"),
+    "centre_absurd": ROS.format("[500, 0, 1.0e+9, 0, 500, 239.5, 0, 0, 1]"),
 }
 CALIBRATION_MATCH = {
     "strings": "numbers only",
@@ -94,6 +96,8 @@ CALIBRATION_MATCH = {
     "alias_bomb": "aliases",
     "empty": "not a camera calibration",
     "bool_data": "numbers only",
+    "focal_absurd": "are not those of a 640x480 camera",
+    "centre_absurd": "far outside",
 }
 
 CONFIGS = {
@@ -126,6 +130,7 @@ CONFIGS = {
     "lost_timeout_huge": ("[loop]\nlost_timeout_s = 1e9\n", "lost_timeout_s"),
     "wall_width_huge": ("[scene]\nwall_width_m = 1e6\n", "wall_width_m"),
     "fault_time_inf": ("[faults]\nexposure_jump_at_s = inf\n", "exposure_jump_at_s"),
+    "int_5000_digits": ("[loop]\nrate_hz = " + "1" * 5000 + "\n", "number too long"),
 }
 
 
@@ -215,9 +220,11 @@ SIMULATE = [
     case("simulate-start-two", SIM + "--start 0.1,-0.4", 2, "--start: expected three numbers"),
     case("simulate-start-text", SIM + "--start abc", 2, "--start: expected three numbers"),
     case("simulate-unknown-flag", SIM + "--frobnicate", 2, "unrecognized arguments"),
-    case("simulate-start-far", SIM + "--start 100,0,0", 1, "start.x_m"),
-    case("simulate-too-many-steps", SIM + "--rate 1000 --duration 36000", 1, "steps"),
-    case("simulate-t1-after-t2", SIM + "--t1 50", 1, "t1_s"),
+    case("simulate-start-far", SIM + "--start 100,0,0", 2, "start.x_m"),
+    case("simulate-too-many-steps", SIM + "--rate 1000 --duration 36000", 2, "steps"),
+    case("simulate-t1-after-t2", SIM + "--t1 50", 2, "t1_s"),
+    case("simulate-phi-out-of-range", SIM + "--start=0.1,-0.4,400", 2, "start.phi_deg"),
+    case("sweep-x-out-of-range", "sweep --samples 2 --x 0,100 --out s", 2, "--x needs LO,HI"),
     case("simulate-start-beyond-wall", SIM + "--start 0,0.6,0", 1, "cannot see the wall"),
     case("simulate-config-missing", SIM + "--config none.toml", 1, "not found"),
     case("simulate-config-folder", SIM + "--config keep", 1, "folder"),
@@ -1011,6 +1018,66 @@ LATER = [
     ),
 ]
 
+# -- names no writer takes, hosts no resolver takes (issue 22, point 4) ------------------------
+
+NOT_UTF8 = os.fsdecode(b"rec\xff")
+SIM_IMAGE = SIM.replace("--fidelity model", "--fidelity image")
+LONG = "n" * 300
+
+
+def symlink_loop(ws: Path) -> None:
+    os.symlink("loop_b", ws / "loop_a")
+    os.symlink("loop_a", ws / "loop_b")
+
+
+NAMES = [
+    case(
+        "simulate-record-not-utf8",
+        [*shlex.split(SIM_IMAGE), "--record", NOT_UTF8],
+        1,
+        "not valid UTF-8",
+    ),
+    case("simulate-rerun-not-utf8", [*shlex.split(SIM), "--rerun", NOT_UTF8 + ".rrd"], 1, "UTF-8"),
+    case("simulate-out-name-too-long", SIM.replace("--out out", f"--out {LONG}"), 1, "300 bytes"),
+    case(
+        "simulate-out-name-too-long-deep",
+        SIM.replace("--out out", f"--out sub/{LONG}/x"),
+        1,
+        "300 bytes",
+    ),
+    case("simulate-video-name-too-long", SIM + f"--video {LONG}.mp4", 1, "bytes long"),
+    case(
+        "simulate-out-in-symlink-loop",
+        SIM.replace("--out out", "--out loop_a/x"),
+        1,
+        "symbolic-link loop",
+        symlink_loop,
+    ),
+    case(
+        "simulate-record-in-symlink-loop",
+        SIM_IMAGE + "--record loop_a",
+        1,
+        "symbolic-link loop",
+        symlink_loop,
+    ),
+    case(
+        "simulate-overwrite-log-is-a-folder",
+        SIM + "--overwrite",
+        1,
+        "holds log.csv, which is not a file",
+        folder("out/log.csv"),
+    ),
+    case(
+        "simulate-overwrite-config-is-a-folder",
+        SIM + "--overwrite",
+        1,
+        "holds config.toml, which is not a file",
+        folder("out/config.toml"),
+    ),
+    case("drive-epuck2-host-too-long", f"drive --robot epuck2:{LONG} --v 0", 1, "at most 253"),
+    case("drive-epuck2-label-too-long", f"drive --robot epuck2:a.{'b' * 64}.c --v 0", 1, "63"),
+]
+
 ALL: list[Case] = [
     *SIMULATE,
     *ESTIMATE,
@@ -1023,4 +1090,5 @@ ALL: list[Case] = [
     *PLOT,
     *RUN_CASES,
     *LATER,
+    *NAMES,
 ]

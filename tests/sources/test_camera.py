@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import errno
 import os
+import socket
+import subprocess
+import sys
 import threading
 
 import cv2
@@ -135,3 +138,21 @@ def test_a_camera_that_falls_silent_says_why_when_its_source_knows(why):
             frames.read()
     expected = "no fresh camera frame within 0.2 s"
     assert str(err.value) == (f"{expected}: {why}" if why else expected)
+
+
+def test_a_stream_that_never_answers_gives_up_without_a_crash(tmp_path):
+    """A server that accepts and stays silent: one message after the timeout, and the process
+    ends normally (a capture thread still inside FFmpeg at exit used to abort it: exit 134)."""
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen()
+        url = f"http://127.0.0.1:{server.getsockname()[1]}/stream"
+        code = (
+            "from hbvs.sources.camera import VideoCaptureSource\n"
+            f"VideoCaptureSource({url!r}, timeout_s=1.0)\n"
+        )
+        res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 1, res.stderr
+    last = res.stderr.strip().splitlines()[-1]
+    assert "did not open within 1 s" in last and "terminate" not in res.stderr
+    assert not [line for line in res.stderr.splitlines() if line.startswith("[http")]

@@ -36,7 +36,7 @@ from hbvs.cli import (
 )
 from hbvs.cli.args import Parser, join_negative_values
 from hbvs.cli.common import EXIT_NOT_REACHED
-from hbvs.core.errors import HbvsError, HbvsWarning
+from hbvs.core.errors import HbvsError, HbvsWarning, UsageError
 from hbvs.runtime.shutdown import SignalGuard, Signalled, interrupt_signal
 
 __all__ = ["EXIT_NOT_REACHED", "build_parser", "main"]
@@ -85,6 +85,23 @@ def _say(line: str) -> None:
         os.close(devnull)
 
 
+def _os_error(exc: OSError) -> str:
+    """An operating-system error as one line: what failed, and on what."""
+    what = exc.strerror or str(exc) or type(exc).__name__
+    on = f": {exc.filename}" if exc.filename else " (standard output or an open file)"
+    return f"{what}{on}; what the run wrote before it is kept"
+
+
+def _quiet_stdout() -> None:
+    """Point standard output at /dev/null, so that the final flush at exit cannot fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 1)
+        os.close(devnull)
+    except OSError:
+        pass
+
+
 @contextlib.contextmanager
 def _warning_lines() -> Iterator[None]:
     """Show each :class:`HbvsWarning` as one line ``warning: MESSAGE`` on stderr (every one,
@@ -113,6 +130,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     with _warning_lines(), SignalGuard() as guard:
         try:
             code = int(args.func(args))
+        except UsageError as exc:  # an option's value, found out of range after parsing
+            _say(f"{name}: error: {exc} (see '{name} --help')")
+            return 2
         except HbvsError as exc:
             _say(f"{name}: error: {exc}")
             return 1 if guard.received is None else 128 + guard.received
@@ -121,11 +141,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                 exc = Signalled(guard.received or interrupt_signal(exc))
             _say(f"{name}: {exc}")
             return exc.exit_status
-        except OSError:
-            if guard.received is None:
-                raise
-            _say(f"{name}: {Signalled(guard.received)}")  # the terminal went with a SIGHUP
-            return 128 + guard.received
+        except OSError as exc:
+            if guard.received is not None:
+                _say(f"{name}: {Signalled(guard.received)}")  # the terminal went with a SIGHUP
+                return 128 + guard.received
+            _say(f"{name}: error: {_os_error(exc)}")  # a write failed: stdout full, a disk
+            _quiet_stdout()
+            return 1
     if guard.received is not None:  # the command finished its run after the signal
         _say(f"{name}: {Signalled(guard.received)}")
         return 128 + guard.received

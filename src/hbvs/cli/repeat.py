@@ -87,7 +87,7 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """``hbvs repeat``."""
-    from hbvs.config import resolve_config
+    from hbvs.cli.configs import resolve_flags
     from hbvs.core.geometry import Pose
     from hbvs.core.tomlio import deep_merge
     from hbvs.record.plan import OutputPlan
@@ -102,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
     if config_file is None and (route_dir / "config.toml").is_file():
         config_file = route_dir / "config.toml"
     overrides, fault_offset, deleted = ROUTE_FAULTS[args.fault]
-    config = resolve_config(config_file, deep_merge(common_overrides(args), overrides))
+    config = resolve_flags(config_file, deep_merge(common_overrides(args), overrides))
     if args.robot is not None:
         if args.fault != "none":
             args.usage_error("--fault is for simulation: a robot meets its own")

@@ -44,7 +44,7 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """``hbvs routes``."""
-    from hbvs.config import resolve_config
+    from hbvs.cli.configs import resolve_flags
     from hbvs.record.plan import OutputPlan
     from hbvs.record.runfolder import claim_run_dir
     from hbvs.route.shapes import SHAPES
@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     shapes = parse_names(args.shapes, tuple(SHAPES), "--shapes")
     faults = parse_names(args.faults, tuple(ROUTE_FAULTS), "--faults")
     methods = parse_names(args.methods, METHODS, "--methods")
-    config = resolve_config(args.config, {"fidelity": args.fidelity, **world_overrides(args)})
+    config = resolve_flags(args.config, {"fidelity": args.fidelity, **world_overrides(args)})
     check_engine(config)
     plan = OutputPlan.of(args, [args.config]).check()
     with claim_run_dir(plan.out, "routes", plan.overwrite, **plan.reads) as run_dir:

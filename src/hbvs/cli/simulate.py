@@ -248,11 +248,11 @@ def output_plan(args: argparse.Namespace, config: SimConfig) -> OutputPlan:
 
 def run(args: argparse.Namespace) -> int:
     """``hbvs simulate``."""
-    from hbvs.config import resolve_config
+    from hbvs.cli.configs import resolve_flags
     from hbvs.record.runfolder import claim_run_dir
     from hbvs.sim.run import simulate
 
-    config = resolve_config(args.config, overrides(args))
+    config = resolve_flags(args.config, overrides(args))
     plan = output_plan(args, config)
     show = args.progress or (sys.stderr.isatty() and not args.json)
     with claim_run_dir(plan.out, "simulate", plan.overwrite, **plan.reads) as run_dir:

@@ -164,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
     """``hbvs sweep``."""
     from tqdm import tqdm
 
-    from hbvs.config import resolve_config
+    from hbvs.cli.configs import resolve_flags
     from hbvs.core.errors import ConfigError
     from hbvs.record.runfolder import claim_run_dir
     from hbvs.sim.build import check_engine
@@ -177,7 +177,7 @@ def run(args: argparse.Namespace) -> int:
     if args.workspace == "room":
         over["scene"] = {"room": {"enabled": True}}
     over.update(world_overrides(args))
-    config = resolve_config(args.config, over)  # validated once here
+    config = resolve_flags(args.config, over)  # validated once here
     check_engine(config)
     variants = sum(len(args.epipoles) if c == "seed" else 1 for c in args.controllers)
     starts = args.samples if args.grid is None else args.grid[0] * args.grid[1] * args.grid[2]

@@ -153,7 +153,7 @@ def refuse_world_off_simulation(args: argparse.Namespace) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """``hbvs teach``."""
-    from hbvs.config import resolve_config
+    from hbvs.cli.configs import resolve_flags
     from hbvs.record.plan import OutputPlan
     from hbvs.record.runfolder import claim_run_dir
     from hbvs.sim.routes import teach
@@ -161,7 +161,7 @@ def run(args: argparse.Namespace) -> int:
     o = common_overrides(args)
     put(o, "route.shape", args.shape)
     put(o, "route.teach_speed_m_s", args.speed)
-    config = resolve_config(args.config, o)
+    config = resolve_flags(args.config, o)
     check_teach_options(args)
     if args.recording is not None:
         from hbvs.cli.teach_recorded import teach_from_recording

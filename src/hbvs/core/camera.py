@@ -14,6 +14,10 @@ import numpy as np
 from hbvs.core.errors import GeometryError, InputError
 from hbvs.core.geometry import intrinsic_matrix
 
+#: The longest focal length a camera may have, in units of its larger image side (a field of
+#: view of 0.06 deg): a calibration beyond it is a mistake, and its estimates are nonsense.
+MAX_FOCAL_RATIO = 1000.0
+
 
 @dataclass(frozen=True)
 class Camera:
@@ -49,6 +53,20 @@ class Camera:
             )
         if self.width <= 0 or self.height <= 0:
             raise GeometryError(f"image size must be positive, got {self.width}x{self.height}")
+        side = max(self.width, self.height)
+        if max(K[0, 0], K[1, 1]) > MAX_FOCAL_RATIO * side:
+            raise GeometryError(
+                f"focal lengths fx = {K[0, 0]:.4g}, fy = {K[1, 1]:.4g} px are not those of a "
+                f"{self.width}x{self.height} camera (at most {MAX_FOCAL_RATIO:g} x {side} px, a "
+                "field of view of 0.06 deg): check the calibration"
+            )
+        if not (
+            -self.width <= K[0, 2] <= 2 * self.width and -self.height <= K[1, 2] <= 2 * self.height
+        ):
+            raise GeometryError(
+                f"principal point ({K[0, 2]:.4g}, {K[1, 2]:.4g}) px lies far outside the "
+                f"{self.width}x{self.height} image: check the calibration"
+            )
         object.__setattr__(self, "K", K)
         object.__setattr__(self, "dist", dist)
 

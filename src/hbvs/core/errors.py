@@ -17,6 +17,10 @@ class ConfigError(HbvsError, ValueError):
     """A configuration value, file or command-line option is missing, malformed or out of range."""
 
 
+class UsageError(ConfigError):
+    """A command-line option's value is out of range (found after parsing): exit status 2."""
+
+
 class InputError(HbvsError):
     """An input is missing, unreadable, or not of the expected kind: a file, an image or a time
     stamp handed to the library, a camera frame.

@@ -81,6 +81,11 @@ def read_toml(path: Path) -> dict[str, Any]:
         raise ConfigError(f"config file {path} is not valid TOML: {exc}") from None
     except RecursionError:
         raise ConfigError(f"config file {path} nests tables or arrays too deeply") from None
+    except ValueError as exc:  # an integer beyond Python's digit limit
+        raise ConfigError(
+            f"config file {path} holds a number too long to read ({exc.args[0].split(':')[0]}): "
+            "is it a configuration file?"
+        ) from None
     except OSError as exc:
         raise ConfigError(f"cannot read the config file {path}: {exc.strerror or exc}") from None
     if nesting_depth(table) > MAX_TOML_DEPTH:

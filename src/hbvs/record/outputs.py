@@ -11,6 +11,7 @@ anything, so a refused path leaves nothing behind.
 
 from __future__ import annotations
 
+import errno
 import os
 import stat
 import tempfile
@@ -132,13 +133,48 @@ def _nearest_existing(path: Path) -> Path:
     return current
 
 
-def _check_path_text(path: Path | str | None, what: str) -> Path:
+#: The longest name of one path component most file systems allow, bytes.
+NAME_MAX = 255
+
+
+def check_path_text(path: Path | str | None, what: str) -> Path:
+    """Refuse an output path whose name no writer can use; returns it as a path.
+
+    Raises
+    ------
+    ConfigError
+        Empty; a NUL character; a name that is not valid UTF-8 (OpenCV's and Rerun's writers
+        crash on one); a component over :data:`NAME_MAX` bytes; a symbolic-link loop on the way.
+    """
     text = _text(path)
     if not text.strip():
         raise ConfigError(f"{what} is an empty path: give a file or folder name")
     if "\0" in text:
         raise ConfigError(f"{what} {text!r} holds a NUL character")
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        shown = os.fsencode(text).decode("utf-8", "replace")
+        raise ConfigError(
+            f"{what} {shown!r}: the name is not valid UTF-8, which the writers need; rename it"
+        ) from None
+    for part in Path(text).parts:
+        if len(os.fsencode(part)) > NAME_MAX:
+            raise ConfigError(
+                f"{what}: the name {part[:40]}... is {len(os.fsencode(part))} bytes long; file "
+                f"systems allow {NAME_MAX}: give a shorter one"
+            )
+    try:
+        _resolved(Path(text))
+    except (RuntimeError, OSError) as exc:  # a symbolic-link loop, or a name too long
+        raise ConfigError(f"{what} {text}: {_reason(exc)}: give another path") from None
     return Path(text)
+
+
+def _reason(exc: BaseException) -> str:
+    if isinstance(exc, RuntimeError) or getattr(exc, "errno", None) == errno.ELOOP:
+        return "a symbolic-link loop is on the way"
+    return getattr(exc, "strerror", None) or str(exc)
 
 
 def output_file(
@@ -177,7 +213,7 @@ def output_file(
         missing folder, an input, one of the ``created`` folders, or an existing file without
         ``overwrite``.
     """
-    path = _check_path_text(path, what)
+    path = check_path_text(path, what)
     if path.is_dir():
         raise ConfigError(f"{what} {path} is a folder: give a file name ending {suffixes[0]}")
     if path.suffix.lower() not in suffixes:
@@ -234,7 +270,7 @@ def output_folder(
         Empty path, a file at the path, a non-empty folder without ``reuse``, an input inside
         it, an unwritable place, or a folder being read.
     """
-    path = _check_path_text(path, what)
+    path = check_path_text(path, what)
     inputs, folders = list(inputs), list(folders)
     if path.exists() and not path.is_dir():
         raise ConfigError(f"{what} {path} exists and is not a folder")

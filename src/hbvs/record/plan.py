@@ -22,7 +22,12 @@ from pathlib import Path
 from typing import Any
 
 from hbvs.core.errors import ConfigError
-from hbvs.record.outputs import VIDEO_OUT_SUFFIXES, output_file, output_folder
+from hbvs.record.outputs import (
+    VIDEO_OUT_SUFFIXES,
+    check_path_text,
+    output_file,
+    output_folder,
+)
 
 #: The outputs a plan can hold: option, attribute, kind (``"file"`` or ``"folder"``).
 OUTPUTS: tuple[tuple[str, str, str], ...] = (
@@ -145,6 +150,8 @@ class OutputPlan:
         """No two outputs at one path; nothing inside a sealed folder; files in the run folder
         itself, not in a subfolder of it that nothing creates.
         """
+        for option, path, _ in self.named():
+            check_path_text(path, option)
         outputs = [(option, path, _absolute(path), kind) for option, path, kind in self.named()]
         for i, (option, path, mine, _) in enumerate(outputs):
             for other, theirs_given, theirs, _kind in outputs[i + 1 :]:

@@ -274,6 +274,13 @@ def claim_run_dir(
                 f"output folder {path} is not empty: choose another --out or add --overwrite "
                 f"(which replaces the {command} run's own files there)"
             )
+        names, _ = OWN_FILES.get(command, (RUN_FILES, RUN_PATTERNS))
+        for name in names:
+            if (path / name).exists() and not (path / name).is_file():
+                raise ConfigError(
+                    f"output folder {path} holds {name}, which is not a file, where the run "
+                    "writes its own: move it away or choose another --out"
+                )
         if command != "teach" and (path / ROUTE_MARK).is_file():
             raise ConfigError(
                 f"output folder {path} holds a route ({ROUTE_MARK}): give the {command} run "

@@ -29,10 +29,38 @@ def parse_address(text: str) -> tuple[str, int]:
     host, sep, tail = text.rpartition(":")
     if not sep or "]" in tail or (":" in host and not host.endswith("]")):
         host, tail = text, str(DEFAULT_PORT)  # no port given
-    host, port = host.strip("[]"), int(tail) if tail.isdigit() else 0
+    host, port = host.strip("[]"), int(tail) if tail.isdigit() and len(tail) <= 5 else 0
     if not host or not 0 < port < 65536:
-        raise RobotError(f"bad e-puck2 address {text!r}: use epuck2:HOST or epuck2:HOST:PORT")
+        raise RobotError(f"bad e-puck2 address {text[:80]!r}: use epuck2:HOST or epuck2:HOST:PORT")
+    check_host(host, "e-puck2")
     return host, port
+
+
+#: The longest host name DNS allows, and the longest label in it (RFC 1035), characters.
+MAX_HOST, MAX_LABEL = 253, 63
+
+
+def check_host(host: str, what: str) -> None:
+    """Refuse a host name no resolver takes (too long, a label too long, not encodable), in one
+    line, before any connection is tried.
+
+    Raises
+    ------
+    RobotError
+        The host name cannot be a host.
+    """
+    shown = host if len(host) <= 60 else host[:60] + "..."
+    if ":" in host:  # an IPv6 address
+        return
+    if len(host) > MAX_HOST or any(len(label) > MAX_LABEL for label in host.split(".")):
+        raise RobotError(
+            f"bad {what} host {shown!r} ({len(host)} characters): a host name has at most "
+            f"{MAX_HOST} characters, {MAX_LABEL} between dots"
+        )
+    try:
+        host.encode("idna")
+    except UnicodeError:
+        raise RobotError(f"bad {what} host {shown!r}: not a host name") from None
 
 
 def encode_command(left: int, right: int, request: int, settings: int = 0) -> bytes:

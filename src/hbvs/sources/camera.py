@@ -9,6 +9,7 @@ streams open with a timeout (:data:`OPEN_TIMEOUT_S`).
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from pathlib import Path
@@ -38,10 +39,20 @@ class Source(Protocol):
 OPEN_TIMEOUT_S = 10.0
 
 
+#: FFmpeg (inside OpenCV) prints its own lines (``[tcp @ 0x...] Connection ... failed``) unless
+#: told to be quiet; hbvs says what went wrong itself. Read when OpenCV first uses FFmpeg.
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # AV_LOG_QUIET
+#: How much longer than FFmpeg's own open timeout the helper thread is waited for, seconds:
+#: FFmpeg gives up first, so that no thread is left inside it when the process exits (one that
+#: returns into a finalising interpreter aborts the process).
+OPEN_GRACE_S = 3.0
+
+
 def _open_capture(spec: str, timeout_s: float) -> cv2.VideoCapture:
     """``cv2.VideoCapture(spec)`` that gives up after ``timeout_s`` (a pipe with no writer, a
-    stream that never answers): the open runs in a helper thread, which is left behind, blocked,
-    when it does not return in time (it cannot hold the process open).
+    stream that never answers): FFmpeg's own timeout is ``timeout_s``, and the open runs in a
+    helper thread waited for :data:`OPEN_GRACE_S` longer, which is left behind, blocked, when it
+    does not return even then (a pipe with no writer; it cannot hold the process open).
     """
     target: int | str = int(spec) if spec.isdigit() else spec
     backend = cv2.CAP_GSTREAMER if "!" in spec else cv2.CAP_ANY
@@ -60,9 +71,11 @@ def _open_capture(spec: str, timeout_s: float) -> cv2.VideoCapture:
             cv2.utils.logging.setLogLevel(level)
 
     worker = threading.Thread(target=open_it, name="camera-open", daemon=True)
+    started = time.monotonic()
     worker.start()
-    worker.join(timeout_s)
-    if worker.is_alive():
+    worker.join(timeout_s + OPEN_GRACE_S)
+    timed_out = time.monotonic() - started >= timeout_s
+    if worker.is_alive() or (timed_out and not (box and box[0].isOpened())):
         raise InputError(
             f"the camera {spec!r} did not open within {timeout_s:g} s (a pipe nobody writes to, "
             "or a stream that does not answer?)"
