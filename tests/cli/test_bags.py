@@ -345,3 +345,17 @@ def test_a_replayed_bag_that_lost_frames_says_so_once_and_counts_them(tmp_path, 
     assert main([*argv[:1], str(whole), *argv[2:], "--out", str(tmp_path / "w")]) == 3
     out = capsys.readouterr()
     assert "warning" not in out.err and json.loads(out.out)["camera_frames"]["missing"] == 0
+
+
+@pytest.mark.slow
+def test_a_bag_named_like_a_ros1_bag_replays_as_written(tmp_path, capsys):
+    """``--bag out.bag`` makes a rosbag2 folder; ``replay out.bag`` reads it back (the reader
+    takes a name ending .bag for a ROS 1 bag)."""
+    run, rec, bag = tmp_path / "sim", tmp_path / "rec", tmp_path / "out.bag"
+    sim = ["simulate", "--duration", "1", "--bag", str(bag), "--record", str(rec)]
+    assert main([*sim, "--out", str(run), "--no-figures"]) == EXIT_NOT_REACHED
+    capsys.readouterr()
+    replay = ["replay", str(bag), "--target", str(rec / "target.png"), "--json"]
+    assert main([*replay, "--out", str(tmp_path / "replay")]) == EXIT_NOT_REACHED
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["stop_reason"] == "end of frames" and summary["frames"] == 11

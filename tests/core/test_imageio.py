@@ -150,3 +150,29 @@ def test_check_image_refuses_with_one_line(image, words):
     with pytest.raises(InputError, match=words) as err:
         check_image(image, "camera frame")
     assert "camera frame" in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("damage", ["checksum", "cut short"])
+def test_a_damaged_png_is_one_line_and_no_libpng_line(tmp_path, damage):
+    """libpng prints its own lines when OpenCV decodes a damaged PNG: it is refused first."""
+    import subprocess
+    import sys
+
+    _, buf = cv2.imencode(".png", np.random.default_rng(0).integers(0, 255, (60, 80), np.uint8))
+    data = bytearray(buf.tobytes())
+    if damage == "checksum":
+        data[60:80] = b"x" * 20
+    else:
+        data = data[: len(data) // 2]
+    bad = tmp_path / "bad.png"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(InputError, match="a damaged PNG file"):
+        read_image(bad)
+    res = subprocess.run(
+        [sys.executable, "-m", "hbvs", "estimate", str(bad), str(bad)],
+        capture_output=True,
+        text=True,
+    )
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode == 1 and len(lines) == 1, lines
+    assert "damaged PNG" in lines[0] and "libpng" not in res.stderr

@@ -107,3 +107,16 @@ def test_a_last_row_without_its_end_of_line_is_left_out(tmp_path):
     rows = load_log(path)
     assert rows.columns["step"] == ["0", "1"]
     assert rows.skipped == [(4, "cut short (no end of line)")]
+
+
+def test_a_long_log_is_thinned_evenly_keeping_its_last_row_and_every_damaged_one(tmp_path):
+    path = _log_of(tmp_path, 1000)
+    lines = path.read_bytes().split(b"\r\n")
+    lines[501] = lines[501].replace(b"500,", b"x,", 1)  # step 500 damaged
+    path.write_bytes(b"\r\n".join(lines))
+    rows = load_log(path, max_rows=100)
+    steps = [int(s) for s in rows.columns["step"]]
+    assert len(steps) <= 102 and steps[0] == 0 and steps[-1] == 999
+    assert steps[:3] == [0, 11, 22]  # 1001 lines: every 11th of the 999 valid rows
+    assert rows.skipped == [(502, "step is 'x', not a number")]
+    assert len(load_log(path).columns["step"]) == 999  # unthinned by default

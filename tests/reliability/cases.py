@@ -1074,6 +1074,17 @@ NAMES = [
         "holds config.toml, which is not a file",
         folder("out/config.toml"),
     ),
+    case(
+        "replay-bag-fifo-mcap", f"replay f.mcap {RP_TAIL}", 1, "not a regular file", fifo("f.mcap")
+    ),
+    case("replay-bag-fifo-db3", f"replay f.db3 {RP_TAIL}", 1, "not a regular file", fifo("f.db3")),
+    case(
+        "replay-bag-folder-with-fifo",
+        f"replay b {RP_TAIL}",
+        1,
+        "metadata.yaml is not a regular file",
+        both(folder("b"), fifo("b/metadata.yaml")),
+    ),
     case("drive-epuck2-host-too-long", f"drive --robot epuck2:{LONG} --v 0", 1, "at most 253"),
     case("drive-epuck2-label-too-long", f"drive --robot epuck2:a.{'b' * 64}.c --v 0", 1, "63"),
 ]

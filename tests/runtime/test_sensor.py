@@ -8,6 +8,7 @@ import warnings
 import numpy as np
 import pytest
 
+from hbvs.core.camera import Camera
 from hbvs.core.errors import HbvsWarning
 from hbvs.core.measurement import Measurement
 from hbvs.runtime.loop import LoopTiming, run_loop
@@ -90,3 +91,18 @@ def test_a_camera_slower_than_the_loop_is_said_once(hz, warned):
         "lost": 0,
     }
     assert CameraSensor(OneFrameSource(frame), Blind()).camera_frames() is None
+
+
+class SizedBlind(Blind):
+    camera = Camera.from_fov(320, 240, 60.0)
+
+
+def test_frames_of_another_size_than_the_calibration_end_the_run_at_once():
+    """A calibration that does not fit the camera: the first frame ends the run (a fault), it
+    does not hold every frame and search."""
+    drive = FakeDrive()
+    sensor = CameraSensor(OneFrameSource(np.zeros((480, 640), np.uint8)), SizedBlind())
+    res = run_loop(sensor, ConstantController(), drive, LoopTiming(0.1, 0, 60, 1))
+    assert res.stop_reason == "camera lost" and res.iterations == 0
+    assert "camera frame is 640x480 but the calibration is for 320x240" in res.message
+    assert drive.applied == [] and drive.stops == 1

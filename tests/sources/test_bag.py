@@ -143,7 +143,7 @@ def test_an_unusable_camera_info_is_reported_and_a_given_file_used(tmp_path):
     save_camera(CAMERA, tmp_path / "c.yaml")
     with pytest.warns(HbvsWarning, match="equidistant") as caught:
         assert bag_camera(tmp_path / "c.yaml", BagSource(bag)).width == 64
-    assert len(caught) == 1
+    assert len([w for w in caught if issubclass(w.category, HbvsWarning)]) == 1
     with pytest.raises(InputError, match="equidistant"):
         bag_camera(None, BagSource(bag))
 

@@ -95,6 +95,43 @@ def test_dask_cluster_gives_the_same_rows(small_tasks):
     assert strip == [{k: v for k, v in r.items() if k != "wall_time_s"} for r in local]
 
 
+@pytest.mark.parametrize(
+    ("sends", "words"),
+    [(b"\xff" * 64, "not Dask's protocol"), (b"", "no handshake within 0.5 s")],
+    ids=["garbage", "silent"],
+)
+def test_a_scheduler_port_that_is_not_dask_is_one_line_at_once(sends, words):
+    """A peer that sends garbage (Dask would try to allocate what it says) or nothing (Dask
+    would wait for ever) is refused before the sweep starts."""
+    import socket
+    import threading
+
+    from hbvs.studies.sweep_run import _check_reachable
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen()
+    done = threading.Event()
+
+    def serve():
+        conn, _ = server.accept()
+        conn.sendall(sends)
+        done.wait(5.0)
+        conn.close()
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    try:
+        address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
+        with pytest.raises(ConfigError, match=words) as err:
+            _check_reachable(address, answer_s=0.5)
+        assert "is not a Dask scheduler" in str(err.value)
+    finally:
+        done.set()
+        thread.join(5.0)
+        server.close()
+
+
 def _interrupt_after(n: int):
     """An ``on_result`` that presses Ctrl-C once ``n`` rows have arrived."""
     seen = []

@@ -248,6 +248,7 @@ def repeat_on_robot(
         def grab(t: float) -> Frame:
             _, image = source.read()
             image = check_image(image, "camera frame")
+            camera.check_image_size(image.shape[1], image.shape[0], "camera frame")
             frames[0] += 1
             received = getattr(source, "arrived_s", None)
             age = time.monotonic() - received if received else 0.0

@@ -88,8 +88,8 @@ class SceneConfig(Params):
 class CameraConfig(Params):
     """An ideal simulated camera (square pixels, centred principal point)."""
 
-    width: int = Field(640, ge=16, le=8192, description="image width, pixels")
-    height: int = Field(480, ge=16, le=8192, description="image height, pixels")
+    width: int = Field(640, ge=16, le=4096, description="image width, pixels")
+    height: int = Field(480, ge=16, le=4096, description="image height, pixels")
     hfov_deg: float = Field(60.0, gt=1, lt=170, description="horizontal field of view")
 
     def camera(self) -> Camera:

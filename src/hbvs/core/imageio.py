@@ -67,6 +67,23 @@ def image_size(path: Path) -> tuple[int, int]:
     return width, height
 
 
+def _check_png(path: Path) -> None:
+    """Refuse a damaged PNG (a chunk's checksum wrong, the file cut short) before OpenCV
+    decodes it, which would print libpng's own lines before hbvs's one.
+    """
+    from PIL import Image
+
+    with open(path, "rb") as f:
+        if f.read(8) != b"\x89PNG\r\n\x1a\n":
+            return
+    try:
+        with Image.open(path) as im:
+            im.verify()
+    except Exception as exc:
+        why = " ".join(str(exc).split()) or type(exc).__name__
+        raise InputError(f"not an image (a damaged PNG file: {why}): {path}") from None
+
+
 def read_image(path: Path, grey: bool = False) -> np.ndarray:
     """Read an image file (8-bit; colour as BGR unless ``grey``).
 
@@ -96,6 +113,7 @@ def read_image(path: Path, grey: bool = False) -> np.ndarray:
             f"{MAX_IMAGE_FILE_BYTES:,})"
         )
     image_size(path)
+    _check_png(path)
     try:
         data = np.fromfile(path, dtype=np.uint8)
     except OSError as exc:

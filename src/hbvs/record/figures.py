@@ -22,6 +22,10 @@ from hbvs.config import SimConfig, resolve_config
 from hbvs.core.errors import InputError
 from hbvs.record.runlog import load_log
 
+#: The most log rows a figure is drawn from: a longer log is thinned evenly (every k-th row,
+#: and the last), so that memory and time stay bounded; a figure has fewer pixels than that.
+MAX_PLOT_ROWS = 20_000
+
 
 def _number(text: str) -> float:
     try:
@@ -177,7 +181,7 @@ def draw_figures(run_dir: Path) -> Figures:
     log_path = run_dir / "log.csv"
     if not log_path.is_file():
         raise InputError(f"no log.csv in {run_dir}: is it a run folder?")
-    rows = load_log(log_path)
+    rows = load_log(log_path, max_rows=MAX_PLOT_ROWS)
     log = rows.columns
     if not log.get("step"):
         n = len(rows.skipped)

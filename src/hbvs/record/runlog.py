@@ -5,9 +5,8 @@ the loop's :class:`~hbvs.runtime.step.Step`).
 from __future__ import annotations
 
 import csv
-import io
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
@@ -161,9 +160,30 @@ def _damage(row: list[str], header: Sequence[str], numeric: Sequence[int]) -> st
     return ""
 
 
-def load_log(path: Path) -> LogRows:
+def _text_lines(path: Path) -> Iterator[str]:
+    """The file's lines as text, streamed: bytes that are not UTF-8 and NULs replaced."""
+    with path.open("r", encoding="utf-8", errors="replace", newline="") as f:
+        for line in f:
+            yield line.replace("\0", "\ufffd")
+
+
+def _count_lines(path: Path) -> tuple[int, bool]:
+    """Lines in the file, and whether it ends with a line break (read in blocks)."""
+    lines, last = 0, b""
+    with path.open("rb") as f:
+        while block := f.read(1 << 20):
+            lines += block.count(b"\n")
+            last = block[-1:]
+    return lines, last == b"\n"
+
+
+def load_log(path: Path, max_rows: int | None = None) -> LogRows:
     """Read a run log, leaving out damaged rows (a row cut short by a crash or ``kill -9``,
     bytes that are not text, a number that is not one) and saying which.
+
+    The file is streamed, so memory stays bounded by what is kept: with ``max_rows``, every
+    k-th valid row (k the smallest stride that keeps at most about ``max_rows``) and the last
+    one, as a figure needs; damaged rows are found in all of them.
 
     Raises
     ------
@@ -172,34 +192,60 @@ def load_log(path: Path) -> LogRows:
     """
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        lines, ends_whole = _count_lines(path)
+        reader = csv.reader(_text_lines(path))
+        header = next(reader, [])
     except OSError as exc:
         raise InputError(f"cannot read the log {path}: {exc.strerror or exc}") from None
-    text = raw.decode("utf-8", errors="replace").replace("\0", "\ufffd")
-    reader = csv.reader(io.StringIO(text, newline=""))
-    header = next(reader, [])
+    except csv.Error:
+        header = []
     if not header or header[0] != "step":
         raise InputError(f"{path} does not start with a run log's header (step, t_s, ...)")
+    stride = 1 if not max_rows else max(1, math.ceil(lines / max_rows))
     numeric = [i for i, name in enumerate(header) if name in NUMERIC_FIELDS]
     columns: dict[str, list[str]] = {name: [] for name in header}
     skipped: list[tuple[int, str]] = []
-    rows = []
-    try:
-        for row in reader:
-            rows.append((reader.line_num, row))
-    except csv.Error as exc:  # an unterminated quote: the rest of the file is one cut row
-        skipped.append((reader.line_num, f"unreadable ({exc})"))
-    for k, (number, row) in enumerate(rows):
-        if not row:
-            continue
+    good = 0
+    held: tuple[int, list[str]] | None = None  # the last valid row, kept whatever the stride
+
+    def keep(row: list[str]) -> None:
+        for name, cell in zip(header, row, strict=True):
+            columns[name].append(cell)
+
+    def judge(number: int, row: list[str], last: bool) -> None:
+        nonlocal good, held
         why = _damage(row, header, numeric)
-        if not why and k == len(rows) - 1 and not text.endswith("\n"):
+        if not why and last and not ends_whole:
             why = "cut short (no end of line)"
         if why:
             skipped.append((number, why))
-            continue
-        for name, cell in zip(header, row, strict=True):
-            columns[name].append(cell)
+            return
+        if good % stride == 0:
+            keep(row)
+            held = None
+        else:
+            held = (number, row)
+        good += 1
+
+    pending: tuple[int, list[str]] | None = None
+    try:
+        for row in reader:
+            if not row:
+                continue
+            if pending is not None:
+                judge(*pending, last=False)
+            pending = (reader.line_num, row)
+    except csv.Error as exc:  # an unterminated quote: the rest of the file is one cut row
+        if pending is not None:
+            judge(*pending, last=False)
+            pending = None
+        skipped.append((reader.line_num, f"unreadable ({exc})"))
+    except OSError as exc:
+        raise InputError(f"cannot read the log {path}: {exc.strerror or exc}") from None
+    if pending is not None:
+        judge(*pending, last=True)
+    if held is not None:  # the run's last step, for the end of the path
+        keep(held[1])
     return LogRows(columns, skipped)
 
 

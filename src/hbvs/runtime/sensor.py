@@ -48,6 +48,11 @@ class CameraSensor:
         _, image = self.source.read()
         received = getattr(self.source, "arrived_s", None)  # live cameras only
         image = check_image(image, "camera frame")
+        # a frame of another size than the calibration's can never be used: the run ends now
+        # (as camera lost, a fault) rather than holding every frame and searching
+        camera = getattr(self.estimator, "camera", None)
+        if camera is not None:
+            camera.check_image_size(image.shape[1], image.shape[0], "camera frame")
         waited = time.perf_counter() - t0
         self.frames += 1
         estimate = self.last_estimate = self.estimator.estimate(image, t)

@@ -41,7 +41,7 @@ def is_bag(path: Path) -> bool:
     """
     path = Path(path)
     if path.is_dir():
-        return (path / "metadata.yaml").is_file()
+        return (path / "metadata.yaml").exists()
     return path.suffix.lower() in msgs.STORAGE_SUFFIXES
 
 
@@ -50,6 +50,38 @@ def _listed(topics: list[str]) -> str:
         return "none"
     more = f" and {len(topics) - LISTED} more" if len(topics) > LISTED else ""
     return ", ".join(topics[:LISTED]) + more
+
+
+#: The storage files of a rosbag2 folder.
+STORAGE_GLOBS = ("*.mcap", "*.db3", "metadata.yaml")
+
+
+def _storage(path: Path) -> Path:
+    """What the reader opens for ``path``: the path itself, or, for a rosbag2 folder whose name
+    ends ``.bag`` (which the reader would take for a ROS 1 bag), its one storage file.
+
+    Raises
+    ------
+    InputError
+        The bag, or a storage file in its folder, is not a regular file (a pipe, a device:
+        reading one would block); a folder named ``.bag`` holds several storage files.
+    """
+    files = [path] if not path.is_dir() else [p for g in STORAGE_GLOBS for p in path.glob(g)]
+    for f in files:
+        if f.exists() and not f.is_file():
+            raise InputError(
+                f"the ROS 2 bag {path}: {f.name} is not a regular file (a pipe or a device?): "
+                "give a recorded bag"
+            )
+    if not path.is_dir() or path.suffix.lower() != ".bag":
+        return path
+    stored = [f for f in files if f.suffix in (".mcap", ".db3")]
+    if len(stored) != 1:
+        raise InputError(
+            f"the ROS 2 bag {path} holds {len(stored)} storage files and its name ends .bag, "
+            "which is read as a ROS 1 bag: rename the folder without .bag"
+        )
+    return stored[0]
 
 
 class BagSource(Closing):
@@ -114,7 +146,8 @@ class BagSource(Closing):
 
         if not self.path.exists():
             raise InputError(f"ROS 2 bag not found: {self.path}")
-        reader = AnyReader([self.path], default_typestore=msgs.typestore())
+        where = _storage(self.path)
+        reader = AnyReader([where], default_typestore=msgs.typestore())
         try:
             reader.open()
         except Exception as exc:  # rosbags raises many kinds on damaged input

@@ -147,9 +147,21 @@ def _execute_pool(
     pool.shutdown(wait=True)
 
 
-def _check_reachable(address: str, timeout_s: float = 3.0) -> None:
-    """Fail at once, with one line, when nothing listens at a ``tcp://HOST:PORT`` address."""
+#: The longest first message (the handshake) a Dask scheduler sends, bytes.
+MAX_HANDSHAKE_BYTES = 1 << 20
+
+
+def _check_reachable(address: str, timeout_s: float = 3.0, answer_s: float = 5.0) -> None:
+    """Fail at once, with one line, when nothing listens at a ``tcp://HOST:PORT`` address, or
+    what listens does not speak Dask's protocol.
+
+    A Dask scheduler writes its handshake as soon as it accepts a connection: an 8-byte
+    little-endian length, then that many bytes. A peer that sends nothing within ``answer_s``
+    seconds, or a length no handshake has, is not one (Dask itself would wait for ever, or try
+    to allocate what the garbage says).
+    """
     import socket
+    import struct
     from urllib.parse import urlsplit
 
     parts = urlsplit(address if "://" in address else f"tcp://{address}")
@@ -160,12 +172,28 @@ def _check_reachable(address: str, timeout_s: float = 3.0) -> None:
     if parts.scheme != "tcp" or not host or not port:
         return  # another transport (tls, ucx, inproc): let Dask judge it
     try:
-        socket.create_connection((host, port), timeout=timeout_s).close()
+        conn = socket.create_connection((host, port), timeout=timeout_s)
     except OSError as exc:
         raise ConfigError(
             f"cannot reach the Dask scheduler at {address}: {exc.strerror or exc}; "
             "is `dask scheduler` running there?"
         ) from None
+    with conn:
+        conn.settimeout(answer_s)
+        head = b""
+        try:
+            while len(head) < 8 and (chunk := conn.recv(8 - len(head))):
+                head += chunk
+        except OSError:  # a timeout, a reset
+            pass
+    not_dask = f"what listens at {address} is not a Dask scheduler"
+    if len(head) < 8:
+        raise ConfigError(
+            f"{not_dask} (no handshake within {answer_s:g} s); is `dask scheduler` running there?"
+        )
+    (length,) = struct.unpack("<Q", head)
+    if not 0 < length <= MAX_HANDSHAKE_BYTES:
+        raise ConfigError(f"{not_dask} (its first bytes are not Dask's protocol): check the port")
 
 
 def _execute_dask(
