@@ -7,6 +7,8 @@ byte by byte, so that the expected pixels do not come from the code under test.
 from __future__ import annotations
 
 import array
+import struct
+import zlib
 from types import SimpleNamespace
 
 import cv2
@@ -257,3 +259,27 @@ def test_array_to_image_fields_round_trips_every_encoding(encoding):
     fields = array_to_image_fields(image, encoding)
     assert fields["step"] == 3 * channels * ENCODINGS[encoding][1]
     np.testing.assert_array_equal(image_to_array(SimpleNamespace(**fields)), image)
+
+
+def test_images_beyond_the_pixel_limit_are_refused_before_decoding():
+    """A PNG bomb (a few kB that decode to 2.5 GB) and a raw Image claiming 64 MP."""
+    from hbvs.core.imageio import MAX_IMAGE_PIXELS
+
+    side = 50_000
+    assert side * side > MAX_IMAGE_PIXELS
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        crc = struct.pack(">I", zlib.crc32(kind + body) & 0xFFFFFFFF)
+        return struct.pack(">I", len(body)) + kind + body + crc
+
+    ihdr = struct.pack(">IIBBBBB", side, side, 8, 0, 0, 0, 0)
+    idat = zlib.compress(bytes(side + 1) * 4)  # the first rows of zeros; the rest would follow
+    bomb = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", idat)
+    bomb += chunk(b"IEND", b"")
+    msg = SimpleNamespace(format="png", data=np.frombuffer(bomb, np.uint8))
+    with pytest.raises(InputError, match="more than 50,000,000 pixels"):
+        compressed_to_array(msg)
+    raw = SimpleNamespace(
+        height=8000, width=8000, step=8000, encoding="mono8", is_bigendian=0, data=bytes(16)
+    )
+    with pytest.raises(InputError, match="8000x8000: more than"):
+        image_to_array(raw)

@@ -23,6 +23,7 @@ import numpy as np
 
 from hbvs.core.camera import Camera
 from hbvs.core.errors import GeometryError, InputError
+from hbvs.core.imageio import MAX_IMAGE_PIXELS
 
 #: encoding -> (channels, bytes per channel, channel order of the colour planes)
 ENCODINGS: dict[str, tuple[int, int, str]] = {
@@ -70,6 +71,7 @@ def image_to_array(msg: Any) -> np.ndarray:
         )
     channels, depth, order = ENCODINGS[encoding]
     height, width, step = int(msg.height), int(msg.width), int(msg.step)
+    _check_pixels(width, height, "Image")
     row = width * channels * depth
     data = _bytes(msg.data)
     if width <= 0 or height <= 0 or step < row or data.size < step * (height - 1) + row:
@@ -112,6 +114,37 @@ def _codec(fmt: str) -> str | None:
     return None
 
 
+def _check_pixels(width: int, height: int, what: str) -> None:
+    """Refuse an image of more than :data:`~hbvs.core.imageio.MAX_IMAGE_PIXELS` before it is
+    decoded (a PNG bomb: a few kilobytes that decode to gigabytes)."""
+    if width * height > MAX_IMAGE_PIXELS:
+        raise InputError(
+            f"the ROS 2 {what} is {width}x{height}: more than {MAX_IMAGE_PIXELS:,} pixels, "
+            "which hbvs does not decode"
+        )
+
+
+def _compressed_size(data: np.ndarray, codec: str) -> tuple[int, int]:
+    """Width and height from a JPEG's or PNG's header, nothing decoded."""
+    import io
+    import warnings
+
+    from PIL import Image
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            with Image.open(io.BytesIO(data.tobytes())) as im:
+                return im.size
+    except Image.DecompressionBombError:  # beyond Pillow's own limit, far beyond hbvs's
+        return MAX_IMAGE_PIXELS + 1, 1
+    except Exception:  # no header Pillow reads
+        raise InputError(
+            f"the ROS 2 CompressedImage ({codec}, {data.size} bytes) does not decode (no "
+            "readable header)"
+        ) from None
+
+
 def compressed_to_array(msg: Any) -> np.ndarray:
     """A ``sensor_msgs/CompressedImage`` (JPEG or PNG) as an 8-bit BGR or grey array.
 
@@ -133,6 +166,7 @@ def compressed_to_array(msg: Any) -> np.ndarray:
         raise InputError(
             f"the ROS 2 CompressedImage ({said}, {data.size} bytes) is not a JPEG or PNG image"
         )
+    _check_pixels(*_compressed_size(data, magic), "CompressedImage")
     image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
     if image is None:
         raise InputError(f"the ROS 2 CompressedImage ({magic}, {data.size} bytes) does not decode")
