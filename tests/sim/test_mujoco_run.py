@@ -95,5 +95,5 @@ def test_a_camera_too_large_for_the_mujoco_world_is_refused_at_once(tmp_path, ca
     config.write_text("[camera]\nwidth = 8192\nheight = 4096\n")
     out = tmp_path / "run"
     assert main(["simulate", "--world", "mujoco", "--config", str(config), "--out", str(out)]) == 1
-    assert "at most 16.8 MP" in one_line_error(capsys)
+    assert "camera.width: Input should be less than or equal to 4096" in one_line_error(capsys)
     assert not out.exists()

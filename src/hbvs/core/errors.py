@@ -39,6 +39,12 @@ class RobotError(HbvsError):
     """The robot link failed: port missing, vanished, or the robot answered unexpectedly."""
 
 
+class OutputError(HbvsError):
+    """An output could not be written whole (a full disk, a folder that vanished): the run's
+    other files are kept.
+    """
+
+
 class SourceEnded(InputError):
     """An image source has no more frames (the end of a recording): not a fault."""
 

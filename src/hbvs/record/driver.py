@@ -97,17 +97,24 @@ def execute(run: Run, summarise: Callable[[RunResult, float], RunSummary]) -> Ru
         teardown = setup.pop_all()  # set up whole: the loop's end closes it all
     started = time.perf_counter()
     result = None
+    failed: Exception | None = None
     try:
         result = run_loop(run.sensor, run.controller, run.drive, run.timing, observers, run.clock)
     finally:
         # the log, the recordings and the summary are finished whole: a stop signal now is
-        # raised after them
+        # raised after them; a recording that cannot be finished (a full disk) does not cost
+        # the summary: it is written, then the failure raised
         with deferred_signals():
-            teardown.close()
+            try:
+                teardown.close()
+            except Exception as exc:
+                failed = exc
             if result is not None:
                 summary = summarise(result, time.perf_counter() - started)
                 if run.out_dir is not None:
                     summary = close_run_folder(run.out_dir, summary, run.figures)
+    if failed is not None:
+        raise failed
     return summary
 
 

@@ -116,7 +116,8 @@ def _codec(fmt: str) -> str | None:
 
 def _check_pixels(width: int, height: int, what: str) -> None:
     """Refuse an image of more than :data:`~hbvs.core.imageio.MAX_IMAGE_PIXELS` before it is
-    decoded (a PNG bomb: a few kilobytes that decode to gigabytes)."""
+    decoded (a PNG bomb: a few kilobytes that decode to gigabytes).
+    """
     if width * height > MAX_IMAGE_PIXELS:
         raise InputError(
             f"the ROS 2 {what} is {width}x{height}: more than {MAX_IMAGE_PIXELS:,} pixels, "

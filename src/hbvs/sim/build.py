@@ -191,11 +191,6 @@ def build_sensor(
     )
 
 
-#: Largest camera image the MuJoCo world renders, pixels (4096 x 4096): at 8192 x 8192 one
-#: run's offscreen buffers and frames took 19.8 GB of this 24 GB machine.
-MAX_MUJOCO_PIXELS = 4096 * 4096
-
-
 def check_engine(config: SimConfig) -> None:
     """Refuse, before any work, a world engine this machine cannot run (one line: what to
     install).
@@ -203,19 +198,13 @@ def check_engine(config: SimConfig) -> None:
     Raises
     ------
     ConfigError
-        ``[world] engine = "mujoco"`` without the ``mujoco`` package or an offscreen OpenGL,
-        or with a camera larger than :data:`MAX_MUJOCO_PIXELS`.
+        ``[world] engine = "mujoco"`` without the ``mujoco`` package or an offscreen OpenGL.
+        (The camera's size is bounded by the configuration: at most 4096x4096, which the
+        MuJoCo world renders; 8192x8192 took 19.8 GB.)
     """
     if config.world.engine == "mujoco":
         from hbvs.sim.gl import check_rendering
 
-        cam = config.camera
-        if cam.width * cam.height > MAX_MUJOCO_PIXELS:
-            raise ConfigError(
-                f"the MuJoCo world renders at most {MAX_MUJOCO_PIXELS / 1e6:.1f} MP a frame "
-                f"(this camera: {cam.width}x{cam.height}; 8192x8192 took about 20 GB): lower "
-                "camera.width and camera.height"
-            )
         check_rendering()
 
 

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+import os
+import struct
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from hbvs.core.errors import ConfigError
+from hbvs.core.errors import ConfigError, OutputError
 from hbvs.core.geometry import Pose
 from hbvs.core.lifetime import Closing
 from hbvs.sim.world import Wall
@@ -71,8 +73,31 @@ class TopDownView:
         return img
 
 
+def mp4_complete(path: Path) -> bool:
+    """Whether an MP4 file has its ``moov`` box (written last, at close: a file cut short by a
+    full disk or a killed encoder has none and does not play), walking its top-level boxes.
+    """
+    try:
+        with open(path, "rb") as f:
+            while len(head := f.read(8)) == 8:
+                size, kind = struct.unpack(">I4s", head)
+                if kind == b"moov":
+                    return True
+                if size == 1:  # a 64-bit size follows
+                    size = struct.unpack(">Q", f.read(8))[0] - 8
+                if size < 8:  # 0: the box runs to the end of the file
+                    return False
+                f.seek(size - 8, 1)
+    except OSError:
+        return False
+    return False
+
+
 class VideoWriter(Closing):
-    """Frames to an H.264 MP4 through imageio-ffmpeg (its bundled ffmpeg).
+    """Frames to an H.264 MP4 through imageio-ffmpeg (its bundled ffmpeg, kept quiet).
+
+    A frame ffmpeg cannot take (it stopped: a full disk) ends the writing, not the run; at
+    :meth:`close` a file that did not come out whole raises :class:`OutputError`.
 
     Raises
     ------
@@ -95,22 +120,56 @@ class VideoWriter(Closing):
             pix_fmt_in="rgb24",
             quality=7,
             macro_block_size=8,
+            ffmpeg_log_level="quiet",  # hbvs says what went wrong, in one line
         )
         self._gen.send(None)
         self.frames = 0
+        self.failed: str | None = None
 
     def write(self, bgr: np.ndarray) -> None:
         """Append one frame (BGR, of the writer's size)."""
+        if self.failed is not None:
+            return
         if (bgr.shape[1], bgr.shape[0]) != self.size:
             bgr = cv2.resize(bgr, self.size)
-        self._gen.send(np.ascontiguousarray(bgr[:, :, ::-1]))
+        try:
+            self._gen.send(np.ascontiguousarray(bgr[:, :, ::-1]))
+        except Exception as exc:  # ffmpeg went away (its own message is many lines)
+            self.failed = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            return
         self.frames += 1
 
     def close(self) -> None:
-        """Finish the file."""
-        if self._gen is not None:
-            self._gen.close()
-            self._gen = None
+        """Finish the file.
+
+        Raises
+        ------
+        OutputError
+            The file did not come out whole (it does not play): why, if known.
+        """
+        if self._gen is None:
+            return
+        gen, self._gen = self._gen, None
+        try:
+            gen.close()
+        except Exception as exc:
+            self.failed = self.failed or str(exc).splitlines()[0]
+        if self.failed is None and mp4_complete(self.path):
+            return
+        why = self.failed or "the encoder could not finish it"
+        if _disk_full(self.path):
+            why = "no space left on device"
+        raise OutputError(
+            f"the video {self.path} is not complete ({why}; {self.frames} frames sent): it will "
+            "not play; the run's other files are kept"
+        )
+
+
+def _disk_full(path: Path) -> bool:
+    try:
+        return os.statvfs(Path(path).parent).f_bavail == 0
+    except OSError:
+        return False
 
 
 def compose(camera_panel: np.ndarray, top: np.ndarray, caption: str) -> np.ndarray:
