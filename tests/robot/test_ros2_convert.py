@@ -267,6 +267,7 @@ def test_images_beyond_the_pixel_limit_are_refused_before_decoding():
 
     side = 50_000
     assert side * side > MAX_IMAGE_PIXELS
+
     def chunk(kind: bytes, body: bytes) -> bytes:
         crc = struct.pack(">I", zlib.crc32(kind + body) & 0xFFFFFFFF)
         return struct.pack(">I", len(body)) + kind + body + crc
