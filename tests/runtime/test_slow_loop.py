@@ -90,9 +90,10 @@ def test_sift_on_every_frame_of_a_busy_machine_reaches_the_target(tmp_path, worl
     # the case: [vision] frontend = "features" at about 2 Hz with 0.6 s old images ended
     # "time limit" 1.8 mm away after 60 s (the settles counted in frames, the corrective moves
     # ended on deadlines a late frame overshot); measured alone it now converges after about
-    # 50 s; 90 s leave room for a machine busier than the sleeps alone make it
+    # 50 s; 150 s leave room for a machine busier than the sleeps alone make it (a CI run beside
+    # other jobs measured 1.2 Hz with 0.86 s old images and had not converged at 90 s)
     config = resolve_config(
-        overrides={"vision": {"frontend": "features"}, "loop": {"duration_s": 90}}
+        overrides={"vision": {"frontend": "features"}, "loop": {"duration_s": 150}}
     )
     summary, final, speed = _session(world, tmp_path, config, Sleepy)
     assert speed == (0, 0)

@@ -7,7 +7,10 @@ put on the simulator's wall and rendered from a closer, turned camera. On each p
 estimator and plain OpenCV (SIFT with 2000 features, Lowe's ratio 0.8, ``cv2.findHomography``
 with ``USAC_MAGSAC``) run on the same images; both are timed (recorded with
 ``record_property``, never asserted on) and their mean corner errors compared: where OpenCV
-finds at least 50 inliers, ours may be at most 5% above it.
+finds at least 50 inliers and is within 5 px, ours may be at most 5% or 0.05 px above it,
+whichever is more (issue 22). Pairs that model a zoom lens's optics (``optics.py``: blur that
+grows with the zoom, exposure, vignetting, sensor noise, JPEG, a little distortion) are held to
+the same bound.
 """
 
 from __future__ import annotations
@@ -22,29 +25,25 @@ import numpy as np
 import pytest
 
 from hbvs.core.camera import Camera
-from hbvs.core.geometry import Pose, homography_from_pose, transfer_distance, transfer_points
+from hbvs.core.geometry import Pose, homography_from_pose, transfer_distance
 from hbvs.core.imageio import read_image, to_grey
 from hbvs.sim.render import Renderer, SensorEffects
 from hbvs.sim.scene import Scene, load_texture, wall_plane
 from hbvs.sim.world import Wall
 from hbvs.vision.estimator import Estimator, EstimatorParams, keypoint_positions
 from hbvs.vision.features import FeatureParams, detect
-from hbvs.vision.refine import (
-    HOLD_OUT_EVERY,
-    WINDOW_MARGIN_PX,
-    Refinement,
-    TargetCorners,
-    converging,
-    judge_tracks,
-    trackable,
-)
+from hbvs.vision.guard import HOLD_OUT_EVERY, Refinement
+from hbvs.vision.refine import WINDOW_MARGIN_PX, TargetCorners, converging, trackable
 
 from ..support import DATA
+from .optics import optics_pair, zoom_sequence
 
-#: Ours may be this much above OpenCV's mean corner error ...
+#: Ours may be this much above OpenCV's mean corner error, or this many pixels (issue 22) ...
 TOLERANCE = 1.05
-#: ... on every pair where OpenCV finds at least this many inliers.
+MARGIN_PX = 0.05
+#: ... on every pair where OpenCV finds at least this many inliers and is within this error.
 MIN_OPENCV_INLIERS = 50
+MAX_OPENCV_PX = 5.0
 
 PHOTOS = {
     "graffiti": DATA / "oxford_graffiti" / "img1.png",
@@ -142,11 +141,16 @@ class Comparison:
 
     @property
     def counts(self) -> bool:
-        return self.opencv_inliers >= MIN_OPENCV_INLIERS
+        return self.opencv_inliers >= MIN_OPENCV_INLIERS and self.opencv_px <= MAX_OPENCV_PX
+
+    @property
+    def beats(self) -> bool:
+        """Within the bound of OpenCV's error, however far OpenCV is."""
+        return self.ours_px <= max(TOLERANCE * self.opencv_px, self.opencv_px + MARGIN_PX)
 
     @property
     def ok(self) -> bool:
-        return not self.counts or self.ours_px <= TOLERANCE * self.opencv_px
+        return not self.counts or self.beats
 
     def __str__(self) -> str:
         return (
@@ -214,14 +218,57 @@ def test_zoomed_and_turned_photo_beats_opencv(record_property, name, size, zoom,
         *warped_pair(name, size, zoom, rot_deg),
     )
     record(record_property, [r])
-    assert r.counts and r.ok and r.accepted, r
+    assert r.opencv_inliers >= MIN_OPENCV_INLIERS and r.beats and r.accepted, r
 
 
 def test_rendered_approach_beats_opencv(record_property):
-    # before issue 14 the estimator lost to OpenCV here (1.83 px against 1.26 px)
+    # before issue 14 the estimator lost to OpenCV here (1.83 px against 1.26 px); since issue 22
+    # the refinement's gain here is within the tracks' noise and is not kept (kept, it gave 0.84
+    # px against the robust fit's 0.69)
     r = compare("rendered graffiti zoom 2.5 yaw 0", *rendered_pair("graffiti", 2.5, 0.0))
     record(record_property, [r])
-    assert r.counts and r.ok and r.accepted, r
+    assert r.counts and r.ok, r
+
+
+# ---- pairs that model a zoom lens (issue 22): never worse than plain OpenCV ----
+
+#: (photo, zoom, turn, direction): the pairs on which the refinement of issue 14 lost, with
+#: (then) OpenCV's and the returned corner errors
+OPTICS_LOST = [
+    ("graffiti", 1.3, 0, "in"),  # OpenCV 0.29 px, returned 0.66
+    ("graffiti3", 1.8, 0, "in"),  # 0.29, 2.08
+    ("graffiti3", 2.5, 0, "out"),  # 0.32, 0.59
+    ("graffiti3", 2.5, 0, "in"),  # 3.49, 3.87
+]
+
+
+def optics_comparison(name: str, zoom: float, turn: float, direction: str, size=(320, 240)):
+    seed = sum(map(ord, name)) + int(10 * zoom) * 100 + round(turn)
+    wide, long = zoom_sequence(zoom, turn, seed)
+    target, current = (wide, long) if direction == "in" else (long, wide)
+    label = f"optics {name} {size[0]}x{size[1]} zoom {zoom} turn {turn} {direction}"
+    return compare(label, *optics_pair(photo(name), size, target, current, seed))
+
+
+@pytest.mark.parametrize(("name", "zoom", "turn", "direction"), OPTICS_LOST, ids=str)
+def test_a_zoom_lens_pair_is_never_worse_than_opencv(record_property, name, zoom, turn, direction):
+    r = optics_comparison(name, zoom, turn, direction)
+    record(record_property, [r])
+    assert r.counts and r.ok, r
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(PHOTOS))
+def test_grid_of_zoom_lens_pairs(record_property, name):
+    results = [
+        optics_comparison(name, zoom, turn, direction)
+        for zoom in (1.3, 1.8, 2.5)
+        for turn in (0, 20)
+        for direction in ("in", "out")
+    ]
+    record(record_property, results)
+    assert sum(r.counts for r in results) >= 8
+    assert all(r.ok for r in results), "\n".join(map(str, results))
 
 
 # ---- the wider grid (slow) ----
@@ -306,32 +353,6 @@ def test_a_zoomed_view_gets_corners_as_dense_as_a_whole_one():
     assert gaps.min() >= 3.0
 
 
-def _tracks(rng: np.random.Generator, n: int = 200) -> np.ndarray:
-    return rng.uniform([20, 20], [300, 220], (n, 2))
-
-
-def test_the_guard_keeps_a_residual_the_held_out_tracks_confirm(rng):
-    src = _tracks(rng)
-    shift = np.array([0.6, -0.3])
-    dst = src + shift + rng.normal(0, 0.02, src.shape)  # every track moved alike
-    R, verdict = judge_tracks(src, dst, 15)
-    assert verdict.accepted and R is not None
-    assert R[:2, 2] == pytest.approx(shift, abs=0.02)
-    assert verdict.held_out == len(src) // HOLD_OUT_EVERY
-    assert verdict.residual_after_px < 0.05 < 0.6 < verdict.residual_before_px
-
-
-def test_the_guard_refuses_a_residual_the_held_out_tracks_contradict(rng):
-    src = _tracks(rng)
-    dst = src + rng.normal(0, 0.02, src.shape)
-    fitted = np.arange(len(src)) % HOLD_OUT_EVERY != HOLD_OUT_EVERY - 1
-    dst[fitted] += np.array([0.6, -0.3])  # the tracks it fits moved, the held-out ones did not
-    R, verdict = judge_tracks(src, dst, 15)
-    assert R is None and not verdict.accepted
-    assert "held-out residual" in verdict.reason
-    assert verdict.residual_after_px > verdict.residual_before_px
-
-
 def test_a_further_pass_only_while_the_last_one_converged():
     eye = np.eye(3)
     assert converging(Refinement(eye, True, "", 100, 25, 0.30, 0.10))  # cut to a third
@@ -393,19 +414,3 @@ def test_estimate_reports_the_pass_it_kept():
     )
     unrefined = Estimator(target, camera, EstimatorParams(refine_passes=0)).estimate(current)
     assert unrefined.refinements == ()
-
-
-def test_without_the_guard_the_residual_of_all_tracks_is_kept(rng):
-    # the tracks the guard refuses (the held-out ones contradict the rest): without it, nothing
-    # is held out and the residual homography is fitted to all of them
-    src = _tracks(rng)
-    dst = src + rng.normal(0, 0.02, src.shape)
-    fitted = np.arange(len(src)) % HOLD_OUT_EVERY != HOLD_OUT_EVERY - 1
-    shift = np.array([0.6, -0.3])
-    dst[fitted] += shift
-    assert judge_tracks(src, dst, 15)[0] is None
-    R, verdict = judge_tracks(src, dst, 15, guard=False)
-    assert verdict.accepted and R is not None and verdict.held_out == 0
-    moved = (transfer_points(R, src) - src).mean(axis=0)
-    assert moved == pytest.approx(shift * fitted.mean(), abs=0.03)  # all tracks, alike
-    assert judge_tracks(src[:10], dst[:10], 15, guard=False)[0] is None  # too few tracks

@@ -15,8 +15,9 @@ from hbvs.core.geometry import Pose, homography_from_pose, transfer_distance, tr
 from hbvs.sim.build import build_camera, build_scene
 from hbvs.sim.render import Renderer, SensorEffects
 from hbvs.vision.estimator import Estimator, EstimatorParams
+from hbvs.vision.guard import HOLD_OUT_EVERY
 from hbvs.vision.params import TrackingParams
-from hbvs.vision.refine import HOLD_OUT_EVERY, TargetCorners, refine_passes
+from hbvs.vision.refine import TargetCorners, refine_passes
 from hbvs.vision.tracking import TrackingEstimator, make_estimator, motion_px, predict
 
 from ..scenes import CAMERA, image, wall_renderer
@@ -212,7 +213,9 @@ def test_registration_is_the_refinement_and_right_when_zoomed_in():
     fit, matches = trk._register(current, start)
     assert transfer_distance(fit.H, H_true, trk.camera.corners()) < 0.4
     corners = TargetCorners(target, np.full(target.shape, 255, np.uint8))
-    passes = refine_passes(corners, current, start, 15, EstimatorParams().refine_passes)
+    passes = refine_passes(
+        corners, current, start, 15, EstimatorParams().refine_passes, strict=False
+    )
     assert np.array_equal(fit.H, passes[-1].H)
     assert np.array_equal(matches.target, passes[-1].target_points)
 

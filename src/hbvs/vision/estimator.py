@@ -25,10 +25,11 @@ from hbvs.core.errors import EstimationError
 from hbvs.core.imageio import to_grey
 from hbvs.core.measurement import Measurement
 from hbvs.vision.features import Features, Matches, TargetMatcher, detect, make_detector
+from hbvs.vision.guard import Refinement
 from hbvs.vision.homography import HomographyFit, fit_homography_robust
 from hbvs.vision.interpret import Estimate, Interpreter, NormalTracker
 from hbvs.vision.params import EpipoleSource, EstimatorParams
-from hbvs.vision.refine import Refinement, TargetCorners, converging, refine_homography
+from hbvs.vision.refine import TargetCorners, refine_passes
 from hbvs.vision.rig import Rig
 
 __all__ = [
@@ -202,13 +203,9 @@ class Estimator:
             return ()
         corners = self._target_corners()
         current = to_grey(self.undistort_image(image))
-        passes: list[Refinement] = []
-        while len(passes) < self.params.refine_passes and (not passes or converging(passes[-1])):
-            passes.append(
-                refine_homography(corners, current, H, self.params.homography.min_inliers)
-            )
-            H = passes[-1].H
-        return tuple(passes)
+        return refine_passes(
+            corners, current, H, self.params.homography.min_inliers, self.params.refine_passes
+        )
 
     def _target_corners(self) -> TargetCorners:
         if self._corners is None:

@@ -28,9 +28,9 @@ from hbvs.core.geometry import (
 from hbvs.core.measurement import Measurement
 from hbvs.vision.epipolar import epipoles_from_fundamental, fit_fundamental_robust
 from hbvs.vision.features import Matches
+from hbvs.vision.guard import Refinement
 from hbvs.vision.homography import HomographyFit
 from hbvs.vision.params import EstimatorParams
-from hbvs.vision.refine import Refinement
 from hbvs.vision.rig import RigModel
 
 #: Scaled translation below which the homography gives no epipole (the centres nearly coincide).

@@ -6,7 +6,24 @@ perspective bias (feature positions under strong perspective do). Shi-Tomasi cor
 target are tracked into the warped image, a residual homography ``R`` is fitted to three
 quarters of the tracks, and the last quarter, held out, judges it: ``H R`` replaces ``H`` only
 when it lowers a robust residual (a truncated RMS) of the held-out tracks, which neither ``H``
-(fitted to feature matches) nor ``R`` was fitted to.
+(fitted to feature matches) nor ``R`` was fitted to, and lowers it by more than the tracks'
+noise explains (a paired test over the held-out tracks, :data:`SIGNIFICANCE` standard errors).
+
+Real cameras do not expose two views alike: a zoomed view is exposed, vignetted and focused
+differently, and Lucas-Kanade, which compares grey levels as they are, is pulled by the
+difference. When the two registered images are exposed differently (:func:`exposure_mismatch`
+above :data:`EXPOSURE_TOLERANCE`), both are tracked after a local contrast normalisation
+(:func:`normalise_contrast`: each pixel less its neighbourhood's mean, over its standard
+deviation), which removes gain, offset and slow shading. The current image is normalised after
+it is rectified, so that its neighbourhoods are the target's (normalised before, a zoomed view's
+neighbourhoods are a zoom's worth smaller, and the tracks were worse than without it). Two
+renderings of one simulated scene are tracked as they are, which is more precise there. On pairs
+that model a zoom lens's optics (``tests/vision/optics.py``) the refinement without these two
+changes was accepted on held-out gains of 1 to 4%, within the tracks' noise, and made the
+estimate up to four times worse than the robust fit it started from. The paired test applies
+to the first pass, which protects the robust fit; a further pass starts from a refinement the
+tracks confirmed, and its gains lie below their noise (the tracks, measured again after a better
+rectification, are themselves better).
 
 Only the part of the warped image that comes from inside the current image is real (the rest is
 black). A corner is tracked only when its whole Lucas-Kanade window lies in that part, measured in
@@ -24,14 +41,15 @@ this frame to protect.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import cv2
 import numpy as np
 
-from hbvs.core.errors import EstimationError
 from hbvs.core.geometry import transfer_points
-from hbvs.vision.homography import degeneracy, fit_homography_dlt
+from hbvs.vision.guard import MIN_HELD_OUT, SIGNIFICANCE, Refinement, judge_tracks
+from hbvs.vision.homography import degeneracy
+from hbvs.vision.photometry import EXPOSURE_TOLERANCE, exposure_mismatch, normalise_contrast
 
 #: Tracked target corners must land this far inside the current image, pixels.
 REFINE_MARGIN_PX = 15.0
@@ -41,17 +59,11 @@ LK_WINDOW_PX = 17
 LK_LEVELS = 2
 #: Every corner's window, grown by this much (target pixels), must come from the current image.
 WINDOW_MARGIN_PX = LK_WINDOW_PX // 2 + 2
-#: Every N-th track (in the order of corner strength) is held out to judge the refinement.
-HOLD_OUT_EVERY = 4
-#: Fewer held-out tracks than this cannot judge: the input homography is kept.
-MIN_HELD_OUT = 8
 #: A further pass runs only after a pass that cut the held-out residual below this fraction of
 #: what it was: the start was then far from converged (a zoomed or turned view), and tracks
 #: measured again after the better rectification are more accurate. Near convergence the tracks'
 #: noise dominates and a further pass only redraws it.
 REPEAT_BELOW = 0.5
-#: Inlier threshold of the residual homography's robust fit, pixels.
-RESIDUAL_THRESHOLD_PX = 1.0
 #: Below this fraction of the target in view, corners are chosen afresh inside the visible part.
 SPARSE_VIEW = 0.5
 #: Shi-Tomasi settings: quality level, smallest spacing (pixels) over the whole target, block.
@@ -60,42 +72,6 @@ CORNER_SPACING_PX = 10.0
 CORNER_BLOCK = 7
 
 _LK_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01)
-
-
-@dataclass(frozen=True)
-class Refinement:
-    """One rectify-and-track pass and the guard's decision on it.
-
-    Attributes
-    ----------
-    H : numpy.ndarray
-        The homography after the pass (``H_cur_from_target``, ``[2][2] = 1``): the refined one if
-        accepted, else the one the pass started from.
-    accepted : bool
-        Whether the refined homography replaced the input.
-    reason : str
-        Why it was not (empty when accepted).
-    tracks : int
-        Corners tracked, held-out ones included.
-    held_out : int
-        Tracks kept out of the fit to judge it.
-    residual_before_px, residual_after_px : float
-        Robust residual (:func:`truncated_rms`) of the held-out tracks under the input and the
-        refined homography, target pixels (``nan`` where not computed).
-    target_points, current_points : numpy.ndarray
-        The pass's tracks, N x 2 pixels: target corners, and where they were found in the
-        current image (empty when nothing was tracked).
-    """
-
-    H: np.ndarray
-    accepted: bool
-    reason: str = ""
-    tracks: int = 0
-    held_out: int = 0
-    residual_before_px: float = math.nan
-    residual_after_px: float = math.nan
-    target_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), compare=False)
-    current_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), compare=False)
 
 
 class TargetCorners:
@@ -117,6 +93,14 @@ class TargetCorners:
         self.count = int(np.clip(w * h / 768, 100, 400))
         self._points: np.ndarray | None = None
         self._pool: np.ndarray | None = None
+        self._normalised: np.ndarray | None = None
+
+    @property
+    def normalised(self) -> np.ndarray:
+        """The grey target after :func:`normalise_contrast` (computed once)."""
+        if self._normalised is None:
+            self._normalised = normalise_contrast(self.grey)
+        return self._normalised
 
     def _detect(self, count: int, spacing: float) -> np.ndarray:
         found = cv2.goodFeaturesToTrack(
@@ -213,87 +197,6 @@ def track(target: np.ndarray, warped: np.ndarray, points: np.ndarray) -> tuple[n
     return p0.reshape(-1, 2)[ok].astype(float), p1.reshape(-1, 2)[ok].astype(float)
 
 
-def truncated_rms(R: np.ndarray, src: np.ndarray, dst: np.ndarray) -> float:
-    """Robust residual of ``dst ~ R src``, pixels.
-
-    The RMS of the transfer distances, each capped at :data:`RESIDUAL_THRESHOLD_PX` (the
-    truncated quadratic loss of MSAC): unlike a median it sees a small shift of every track.
-    """
-    d = np.linalg.norm(transfer_points(R, src) - dst, axis=1)
-    return float(np.sqrt(np.mean(np.minimum(d, RESIDUAL_THRESHOLD_PX) ** 2)))
-
-
-def _fit_residual(src: np.ndarray, dst: np.ndarray, min_inliers: int) -> np.ndarray | str:
-    """The residual homography of the tracks (MAGSAC++, then our DLT on its inliers), or why not.
-
-    The residual motion is small (a pixel or two): no backward check is needed, the robust fit
-    rejects the few bad tracks.
-    """
-    _, mask = cv2.findHomography(src, dst, cv2.USAC_MAGSAC, RESIDUAL_THRESHOLD_PX)
-    if mask is None or mask.sum() < min_inliers:
-        return "too few tracks agree on a residual homography"
-    keep = mask.ravel().astype(bool)
-    try:
-        R = fit_homography_dlt(src[keep], dst[keep])
-    except EstimationError as exc:
-        return str(exc)
-    return R / R[2, 2]
-
-
-def judge_tracks(
-    src: np.ndarray, dst: np.ndarray, min_inliers: int, *, guard: bool = True
-) -> tuple[np.ndarray | None, Refinement]:
-    """Fit the residual homography to most tracks and judge it on the rest.
-
-    Every :data:`HOLD_OUT_EVERY`-th track is held out; ``R`` is fitted (MAGSAC++, then our DLT
-    on its inliers) to the others. ``R`` is kept when its :func:`truncated_rms` on the held-out
-    tracks is below that of the identity (the homography the tracks were measured against).
-
-    Parameters
-    ----------
-    src, dst : numpy.ndarray
-        Tracked points in the target and in the rectified image, N x 2 pixels.
-    min_inliers : int
-        Fewest inliers ``R`` needs.
-    guard : bool
-        ``False``: no track is held out and ``R``, fitted to all of them, is kept whenever it
-        can be fitted.
-
-    Returns
-    -------
-    R : numpy.ndarray or None
-        The residual homography (``[2][2] = 1``) if kept, else ``None``.
-    evidence : Refinement
-        The decision and its numbers (its ``H`` is ``R``, or the identity).
-    """
-    n = len(src)
-    eye = np.eye(3)
-    if not guard:
-        R = _fit_residual(src, dst, min_inliers) if n >= min_inliers else f"too few tracks: {n}"
-        if isinstance(R, str):
-            return None, Refinement(eye, False, R, n)
-        return R, Refinement(R, True, "", n)
-    held = np.arange(n) % HOLD_OUT_EVERY == HOLD_OUT_EVERY - 1
-    k = int(held.sum())
-    fit_src, fit_dst = src[~held], dst[~held]
-    if k < MIN_HELD_OUT or len(fit_src) < min_inliers:
-        return None, Refinement(eye, False, f"too few tracks: {n}", n, k)
-    R = _fit_residual(fit_src, fit_dst, min_inliers)
-    if isinstance(R, str):
-        return None, Refinement(eye, False, R, n, k)
-    before = truncated_rms(eye, src[held], dst[held])
-    after = truncated_rms(R, src[held], dst[held])
-    if not after < before:
-        why = f"held-out residual {after:.3f} px is not below {before:.3f} px"
-        return None, Refinement(eye, False, why, n, k, before, after)
-    # accepted on the held-out tracks: the homography to use is fitted to all of them (the
-    # held-out quarter too), which judged it but need not be left out of it
-    full = _fit_residual(src, dst, min_inliers)
-    if not isinstance(full, str):
-        R = full
-    return R, Refinement(R, True, "", n, k, before, after)
-
-
 def refine_homography(
     corners: TargetCorners,
     current: np.ndarray,
@@ -301,6 +204,8 @@ def refine_homography(
     min_inliers: int,
     *,
     guard: bool = True,
+    strict: bool = True,
+    significance: float | None = None,
 ) -> Refinement:
     """One guarded rectify-and-track pass (see the module's description).
 
@@ -316,6 +221,15 @@ def refine_homography(
         Fewest inlier tracks the residual homography needs.
     guard : bool
         Judge the refinement on held-out tracks (see :func:`judge_tracks`).
+    strict : bool
+        Track the contrast-normalised images (:func:`normalise_contrast`) and keep the refined
+        homography only when the held-out tracks favour it by :data:`SIGNIFICANCE` standard
+        errors: what a single image against the target needs, where ``H`` is a robust fit to
+        protect. ``False``: track the grey images as they are and keep any gain (the tracking
+        front end, registering frames whose exposure its target shares, as before).
+    significance : float, optional
+        Standard errors by which the held-out tracks must favour the refinement; by default
+        :data:`SIGNIFICANCE` when ``strict``, else 0.
 
     Returns
     -------
@@ -327,9 +241,24 @@ def refine_homography(
     pts = corners.select(H, (w, h))
     if len(pts) < min_inliers + (MIN_HELD_OUT if guard else 0):
         return Refinement(H, False, f"too few corners in view: {len(pts)}")
-    warped = cv2.warpPerspective(current, np.linalg.inv(H), (w, h), flags=cv2.INTER_LINEAR)
-    src, dst = track(corners.grey, warped, pts)
-    R, verdict = judge_tracks(src, dst, min_inliers, guard=guard)
+    back = np.linalg.inv(H)
+    warped = cv2.warpPerspective(current, back, (w, h), flags=cv2.INTER_LINEAR)
+    target = corners.grey
+    if strict:
+        inside = cv2.warpPerspective(
+            np.ones((h, w), np.float32), back, (w, h), flags=cv2.INTER_LINEAR
+        )
+        inside = (inside > 0.999).astype(np.float32)
+        if exposure_mismatch(corners.grey, warped, inside) > EXPOSURE_TOLERANCE:
+            # normalised in the target's frame, so that both images share the neighbourhoods
+            exact = cv2.warpPerspective(
+                current.astype(np.float32), back, (w, h), flags=cv2.INTER_LINEAR
+            )
+            target, warped = corners.normalised, normalise_contrast(exact, inside)
+    src, dst = track(target, warped, pts)
+    if significance is None:
+        significance = SIGNIFICANCE if strict else 0.0
+    R, verdict = judge_tracks(src, dst, min_inliers, guard=guard, significance=significance)
     verdict = replace(verdict, target_points=src, current_points=transfer_points(H, dst))
     if R is None:
         return replace(verdict, H=H)
@@ -348,15 +277,30 @@ def refine_passes(
     passes: int,
     *,
     guard: bool = True,
+    strict: bool = True,
 ) -> tuple[Refinement, ...]:
     """Up to ``passes`` passes of :func:`refine_homography`, each from the last one's result.
 
     A further pass runs only while the last one was still converging (:func:`converging`); the
-    last pass's ``H`` is the homography to use.
+    last pass's ``H`` is the homography to use. ``guard`` and ``strict`` as there.
     """
     done: list[Refinement] = []
     while len(done) < passes and (not done or converging(done[-1])):
-        done.append(refine_homography(corners, current, H, min_inliers, guard=guard))
+        # only the first pass protects the robust fit; a further one starts from a refinement
+        # the tracks confirmed, and gains there lie below the tracks' noise (re-tracked after a
+        # better rectification, the tracks themselves are better)
+        significance = None if not done else 0.0
+        done.append(
+            refine_homography(
+                corners,
+                current,
+                H,
+                min_inliers,
+                guard=guard,
+                strict=strict,
+                significance=significance,
+            )
+        )
         H = done[-1].H
     return tuple(done)
 

@@ -195,7 +195,9 @@ class TrackingEstimator:
         self.checks += 1
         hp, tp = self.params.homography, self.tracking
         passes = max(1, self.params.refine_passes)
-        last = refine_passes(self._target, grey, H, hp.min_inliers, passes, guard=guard)[-1]
+        last = refine_passes(
+            self._target, grey, H, hp.min_inliers, passes, guard=guard, strict=False
+        )[-1]
         src, found = last.target_points, last.current_points
         if len(src) < hp.min_inliers:
             return None
