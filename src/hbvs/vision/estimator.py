@@ -68,6 +68,13 @@ class Estimator:
         Intrinsics (and distortion) of the camera, at the images' resolution.
     params : EstimatorParams
         Front-end settings.
+    strict : bool
+        Judge the refinement as :func:`hbvs.vision.refine.refine_homography` does with
+        ``strict=True`` (the default: an image against the target, the robust fit protected). The
+        tracking front end's anchors pass ``False``: they register frames of one camera in one
+        scene, ending at the target, where the gains of the refinement lie below the tracks'
+        noise and the paired test cannot see them (in the MuJoCo world it left the robust fit's
+        bias: 0.37 mm at the end of the default run against 0.07 mm).
 
     Raises
     ------
@@ -77,8 +84,16 @@ class Estimator:
         The target has too little texture, or the rig is not found in it.
     """
 
-    def __init__(self, target_image: np.ndarray, camera: Camera, params: EstimatorParams) -> None:
+    def __init__(
+        self,
+        target_image: np.ndarray,
+        camera: Camera,
+        params: EstimatorParams,
+        *,
+        strict: bool = True,
+    ) -> None:
         self.params = params
+        self.strict = strict
         self.camera = camera
         h, w = target_image.shape[:2]
         camera.check_image_size(w, h, "target image")
@@ -203,9 +218,9 @@ class Estimator:
             return ()
         corners = self._target_corners()
         current = to_grey(self.undistort_image(image))
-        return refine_passes(
-            corners, current, H, self.params.homography.min_inliers, self.params.refine_passes
-        )
+        hp = self.params.homography
+        passes = self.params.refine_passes
+        return refine_passes(corners, current, H, hp.min_inliers, passes, strict=self.strict)
 
     def _target_corners(self) -> TargetCorners:
         if self._corners is None:

@@ -104,7 +104,7 @@ class TrackingEstimator:
         params: EstimatorParams,
         tracking: TrackingParams | None = None,
     ) -> None:
-        self.full = Estimator(target_image, camera, params)
+        self.full = Estimator(target_image, camera, params, strict=False)
         self.camera = camera
         self.params = params
         self.tracking = tracking or params.tracking
