@@ -107,7 +107,9 @@ def test_a_route_driven_by_hand_is_repeated_by_its_images(tmp_path, capsys):
         assert proc.returncode == 0, err.decode()
         assert robot.speed == (0, 0)
         taught = json.loads(out)
-        assert taught["keys"] >= 4 and taught["length_m"] > 0.4
+        # 11 s of keys at the teaching speed drive about 0.45 m; a machine busy with other jobs
+        # delays the loop's first steps and the keys' effect (0.37 m measured beside a study)
+        assert taught["keys"] >= 4 and taught["length_m"] > 0.3
         end = robot.pose
         keys = read_route(route).keys
         assert keys[0].reason == "start" and keys[-1].reason == "end"
@@ -137,3 +139,20 @@ def test_a_route_driven_by_hand_is_repeated_by_its_images(tmp_path, capsys):
     assert code == 0, summary
     assert math.hypot(final.x - end.x, final.z - end.z) < 0.01
     assert abs(math.degrees(final.phi - end.phi)) < 0.5
+
+
+def test_teaching_says_once_that_the_camera_is_slower_than_the_loop():
+    import warnings
+
+    from hbvs.cli.teach_robot import LiveFrames
+    from hbvs.core.errors import HbvsWarning
+
+    from ..runtime.test_sensor import TalliedSource
+
+    frames = LiveFrames(TalliedSource(np.zeros((8, 8), np.uint8), 3.0), loop_hz=10.0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for t in range(3):
+            assert frames.sense(float(t)).image.shape == (8, 8)
+    said = [str(w.message) for w in caught if issubclass(w.category, HbvsWarning)]
+    assert len(said) == 1 and "slower than the loop's 10 Hz" in said[0] and frames.frames == 3

@@ -12,7 +12,7 @@ from hbvs.core.camera import Camera
 from hbvs.core.errors import HbvsWarning
 from hbvs.core.measurement import Measurement
 from hbvs.runtime.loop import LoopTiming, run_loop
-from hbvs.runtime.sensor import CameraSensor
+from hbvs.runtime.sensor import CameraSensor, warn_if_slow
 from hbvs.sources.frame_tally import FrameTally
 from hbvs.vision.estimator import Estimate
 
@@ -106,3 +106,15 @@ def test_frames_of_another_size_than_the_calibration_end_the_run_at_once():
     assert res.stop_reason == "camera lost" and res.iterations == 0
     assert "camera frame is 640x480 but the calibration is for 320x240" in res.message
     assert drive.applied == [] and drive.stops == 1
+
+
+def test_warn_if_slow_is_for_sources_that_count_their_frames():
+    # what hbvs repeat and teaching on a robot call on each frame (said once by the caller)
+    frame = np.zeros((8, 8), np.uint8)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert warn_if_slow(TalliedSource(frame, 3.0), 10.0)
+        assert not warn_if_slow(TalliedSource(frame, 9.0), 10.0)
+        assert not warn_if_slow(OneFrameSource(frame), 10.0)  # counts nothing: cannot tell
+    said = [str(w.message) for w in caught if issubclass(w.category, HbvsWarning)]
+    assert len(said) == 1 and "lower --rate" in said[0]

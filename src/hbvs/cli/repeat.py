@@ -190,15 +190,52 @@ def _key_views(route: Any, camera: Any, config: Any) -> tuple[Any, list[Any]]:
     return registrar, views
 
 
+class LiveGrab:
+    """The route sensor's frames from a live camera, counted and checked.
+
+    Parameters
+    ----------
+    source : Source
+        The camera (a :class:`~hbvs.sources.camera.LatestFrame` or a ROS 2 camera).
+    camera : Camera
+        The calibration: a frame of another size ends the run (camera lost).
+    loop_hz : float
+        The loop's rate: a camera that publishes slower is said once.
+    """
+
+    def __init__(self, source: Any, camera: Any, loop_hz: float) -> None:
+        self.source = source
+        self.camera = camera
+        self.loop_hz = loop_hz
+        self.frames = 0
+        self._said_slow = False
+
+    def __call__(self, t: float) -> Any:
+        """The latest frame at loop time ``t`` (s), with its age (s)."""
+        import time
+
+        from hbvs.core.imageio import check_image
+        from hbvs.route.sensor import Frame
+        from hbvs.runtime.sensor import warn_if_slow
+
+        _, image = self.source.read()
+        image = check_image(image, "camera frame")
+        self.camera.check_image_size(image.shape[1], image.shape[0], "camera frame")
+        self.frames += 1
+        if not self._said_slow:
+            self._said_slow = warn_if_slow(self.source, self.loop_hz)
+        received = getattr(self.source, "arrived_s", None)
+        age = time.monotonic() - received if received else 0.0
+        return Frame(t, image, None, age)
+
+
 def repeat_on_robot(
     args: argparse.Namespace, config: Any, route_dir: Path, config_file: Any
 ) -> int:
     """``hbvs repeat ROUTE --robot ... --camera ...``: the route on hardware, in real time."""
-    import time
     from contextlib import ExitStack
 
     from hbvs.cli.robot_io import open_robot_safely, open_run_camera
-    from hbvs.core.imageio import check_image
     from hbvs.record.console import StatusLine
     from hbvs.record.driver import Run, execute
     from hbvs.record.plan import OutputPlan
@@ -210,7 +247,7 @@ def repeat_on_robot(
     from hbvs.route.frame import repeat_frame
     from hbvs.route.geometry import relative_pose
     from hbvs.route.progress import RouteProgress
-    from hbvs.route.sensor import Frame, RouteSensor
+    from hbvs.route.sensor import RouteSensor
     from hbvs.runtime.loop import LoopTiming
     from hbvs.runtime.step import RunInfo
     from hbvs.sources.ros2 import open_ros2_camera, run_camera
@@ -243,17 +280,7 @@ def repeat_on_robot(
         if not args.json and sys.stderr.isatty():
             observers.append(StatusLine())
         source = open_run_camera(args, stack, ros2, drive, link, ros2_source)
-        frames = [0]
-
-        def grab(t: float) -> Frame:
-            _, image = source.read()
-            image = check_image(image, "camera frame")
-            camera.check_image_size(image.shape[1], image.shape[0], "camera frame")
-            frames[0] += 1
-            received = getattr(source, "arrived_s", None)
-            age = time.monotonic() - received if received else 0.0
-            return Frame(t, image, None, age)
-
+        grab = LiveGrab(source, camera, 1.0 / timing.period_s)
         s_keys = [k.s_m for k in route.keys]
         sensor = RouteSensor(grab, registrar, views, progress, s_keys)
         info = RunInfo(config, camera, None, simulated=False, frame=repeat_frame(route.path, None))
@@ -264,7 +291,7 @@ def repeat_on_robot(
             pose = follower.state.pose
             estimate = relative_pose(last, pose) if pose is not None else None
             tally = getattr(source, "tally", None)  # a ROS 2 camera counts its frames
-            real = RealOutcome(estimate, frames[0], None, tally.totals() if tally else None)
+            real = RealOutcome(estimate, grab.frames, None, tally.totals() if tally else None)
             return run_summary(result, follower, config, wall_s, real=real)
 
         summary = execute(run, summarise)

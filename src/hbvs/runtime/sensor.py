@@ -16,6 +16,24 @@ from hbvs.sources.frame_tally import SLOW_FRACTION, slow_camera_message
 from hbvs.vision.estimator import Estimate, Estimator
 
 
+def warn_if_slow(source: object, loop_hz: float) -> bool:
+    """Warn (:class:`~hbvs.core.errors.HbvsWarning`) if ``source`` publishes slower than the loop.
+
+    Only a source that counts its frames (a ROS 2 camera's ``tally``) can tell; the warning
+    names the rate and what to do (:func:`~hbvs.sources.frame_tally.slow_camera_message`) when
+    it is under :data:`~hbvs.sources.frame_tally.SLOW_FRACTION` of ``loop_hz`` (Hz). Returns
+    whether it warned, so that callers say it once.
+    """
+    tally = getattr(source, "tally", None)
+    if tally is None:
+        return False
+    rate = tally.rate_hz(time.monotonic())
+    if rate is None or rate >= SLOW_FRACTION * loop_hz:
+        return False
+    warnings.warn(slow_camera_message(tally.topic, rate, loop_hz), HbvsWarning, 3)
+    return True
+
+
 class CameraSensor:
     """A source and the estimator: the loop's sensor on real images.
 
@@ -66,13 +84,8 @@ class CameraSensor:
 
     def _check_rate(self) -> None:
         """Warn once when the camera publishes slower than the loop runs."""
-        tally = getattr(self.source, "tally", None)
-        if tally is None or self.loop_hz is None or self._said_slow:
-            return
-        rate = tally.rate_hz(time.monotonic())
-        if rate is not None and rate < SLOW_FRACTION * self.loop_hz:
-            self._said_slow = True
-            warnings.warn(slow_camera_message(tally.topic, rate, self.loop_hz), HbvsWarning, 2)
+        if not self._said_slow and self.loop_hz is not None:
+            self._said_slow = warn_if_slow(self.source, self.loop_hz)
 
     def camera_frames(self) -> dict | None:
         """The frames the source counted: published, received and lost (a ROS 2 camera), or
