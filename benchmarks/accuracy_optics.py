@@ -101,14 +101,39 @@ def pairs(sizes: list[tuple[int, int]], offsets: list[int]):
             yield (label, *optics_pair(photo(name), size, target, current, seed))
 
 
+#: Image sizes the study accepts (pixels): small enough to finish, large enough for SIFT.
+SIZE_RANGE = (160, 1280)
+
+
+def sizes_arg(text: str) -> list[tuple[int, int]]:
+    """``WxH[,WxH...]``, each side within :data:`SIZE_RANGE`."""
+    out = []
+    for item in text.split(","):
+        w, sep, h = item.strip().partition("x")
+        if not (sep and w.isdigit() and h.isdigit()):
+            raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT[,...], got {item!r}")
+        lo, hi = SIZE_RANGE
+        if not (lo <= int(w) <= hi and lo <= int(h) <= hi):
+            raise argparse.ArgumentTypeError(f"each side from {lo} to {hi} pixels, got {item}")
+        out.append((int(w), int(h)))
+    return out
+
+
+def offsets_arg(text: str) -> list[int]:
+    """``N[,N...]``: whole numbers from 0 to 10^6 (the exposures' seeds are offset by them)."""
+    items = [v.strip() for v in text.split(",")]
+    if not all(v.isdigit() and int(v) <= 10**6 for v in items):
+        raise argparse.ArgumentTypeError(f"expected whole numbers 0 to 1000000, got {text!r}")
+    return [int(v) for v in items]
+
+
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", default="320x240,640x480")
-    parser.add_argument("--offsets", default="0,7")
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
+    parser.add_argument("--sizes", type=sizes_arg, default=sizes_arg("320x240,640x480"))
+    parser.add_argument("--offsets", type=offsets_arg, default=offsets_arg("0,7"))
     parser.add_argument("--markdown", action="store_true", help="one table row per pair")
     args = parser.parse_args()
-    sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
-    offsets = [int(v) for v in args.offsets.split(",")]
+    sizes, offsets = args.sizes, args.offsets
     rows = []
     if args.markdown:
         print("| pair | plain | fit | loose | returned | refinement | within |")

@@ -130,3 +130,15 @@ def test_estimate_bad_calibration_file(pair, capsys, tmp_path):
     )
     assert code == 1
     assert "3x3" in one_line_error(capsys)
+
+
+def test_a_drawing_over_a_link_replaces_the_link_not_its_target(pair, capsys, tmp_path):
+    mine = tmp_path / "mine.png"
+    mine.write_bytes(b"the user's own file")
+    draw = tmp_path / "m.png"
+    draw.symlink_to(mine)
+    argv = ["estimate", str(pair / "target.png"), str(pair / "current.png"), "--draw", str(draw)]
+    assert main([*argv, "--overwrite"]) == 0
+    capsys.readouterr()
+    assert mine.read_bytes() == b"the user's own file" and not draw.is_symlink()
+    assert cv2.imread(str(draw)).shape == (480, 1280, 3)

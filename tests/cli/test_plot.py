@@ -32,3 +32,18 @@ def test_plot_draws_a_damaged_log_and_says_which_rows_it_left_out(tmp_path, caps
     assert len(captured.out.split()) == 4 and (tmp_path / "path.png").is_file()
     lines = captured.err.strip().splitlines()
     assert len(lines) == 1 and f"left out 1 damaged row of log.csv (line {rows}:" in lines[0]
+
+
+def test_a_figure_that_is_a_link_is_replaced_not_written_through(tmp_path, capsys):
+    # a user's file outside the run, linked from the run folder as path.png: before, plot wrote
+    # the figure into it
+    run = tmp_path / "run"
+    main(["simulate", "--fidelity", "model", "--duration", "2", "--out", str(run), "--no-figures"])
+    capsys.readouterr()
+    mine = tmp_path / "mine.png"
+    mine.write_bytes(b"the user's own file")
+    (run / "path.png").symlink_to(mine)
+    assert main(["plot", str(run)]) == 0
+    assert mine.read_bytes() == b"the user's own file"
+    assert not (run / "path.png").is_symlink()
+    assert (run / "path.png").read_bytes().startswith(b"\x89PNG")

@@ -947,6 +947,13 @@ def existing(name: str) -> Callable[[Path], Path]:
 
 
 LATER = [
+    # a fresh trial of session 7: a teaching drive slow enough to run for years
+    case(
+        "teach-speed-tiny",
+        "teach --fidelity points --no-figures --speed 1e-9 --out out",
+        2,
+        "--speed: must be at least 0.005",
+    ),
     # left from the last release's own trial (issue 22): abbreviations, conflicts, no speed
     case("simulate-abbreviated-option", SIM + "--dur 3", 2, "unrecognized arguments: --dur"),
     case("sweep-samples-and-grid", SW + "--samples 3 --grid 2,2,2", 2, "not allowed with"),

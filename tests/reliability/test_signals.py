@@ -299,3 +299,25 @@ def test_sigterm_ends_a_sweep_on_a_dask_cluster_keeping_its_runs(tmp_path):
     info = json.loads((out_dir / "summary.json").read_text())["sweep"]
     assert info["interrupted"] == "SIGTERM" and 2 <= info["runs"] < info["runs_planned"]
     assert os.path.getsize(runs) > 0
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_sigterm_ends_hbvs_routes_however_many_workers(tmp_path, workers):
+    # in one process each teach and repeat caught the signal, ended its own run, and the study
+    # went on to the next: Ctrl-C and SIGTERM were ignored until SIGKILL
+    out_dir = tmp_path / "study"
+    args = ["routes", "--fidelity", "points", "--workers", str(workers), "--no-figures"]
+    args += ["--shapes", "all", "--seeds", "20", "--faults", "none", "--methods", "hbvs"]
+    proc = _hbvs([*args, "--out", str(out_dir)], tmp_path)
+
+    def teaching() -> bool:  # a teach under way (its log begun, no route yet) after one done
+        folders = [p.parent for p in out_dir.glob("routes/*/log.csv")]
+        done = [f for f in folders if (f / "route.json").exists()]
+        going = [f for f in folders if f not in done]
+        return bool(done) and any(len((f / "log.csv").read_bytes().splitlines()) > 3 for f in going)
+
+    _wait_for(proc, teaching, "a teach under way")
+    sent, _, err = _signal(proc, signal.SIGTERM)
+    assert time.monotonic() - sent < EXIT_S
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert _last_line(err).startswith("hbvs routes: interrupted by SIGTERM"), err

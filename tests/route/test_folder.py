@@ -90,6 +90,7 @@ def _damage(tmp_path, change):
         (lambda d: d["keys"][1].update(image="../outside.png"), "outside the route folder"),
         (lambda d: d["path"].update(x_m=[0.0]), "lists of one length"),
         (lambda d: d.update(teach_time_s=None), "teach_time_s must be a finite number"),
+        (lambda d: d.update(teach_time_s=-5), "teach_time_s = -5 s cannot be negative"),
         (lambda d: d["keys"][1]["pose"].update(x_m=1e300), "x_m = 1e.300 is beyond any route"),
         (lambda d: d["path"]["z_m"].__setitem__(0, -2e5), "path holds a number beyond any"),
     ],

@@ -54,6 +54,27 @@ def test_a_stop_signal_is_raised_once_as_signalled_and_handlers_come_back(sig):
     assert signal_received() is None
 
 
+def test_a_repeat_signal_while_the_guard_lets_go_is_ignored():
+    # the race a user met: a second Ctrl-C (a wrapper forwarding one) as the guard exits; the
+    # previous handlers, restored before the watcher was joined, raised KeyboardInterrupt out of
+    # __exit__ with a traceback
+    before = signal.getsignal(signal.SIGINT)
+    guard = SignalGuard()
+    with pytest.raises(Signalled):
+        with guard:
+            join = guard._thread.join
+
+            def join_under_a_signal(timeout=None):
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.2)  # the handler runs here, inside __exit__
+                join(timeout)
+
+            guard._thread.join = join_under_a_signal
+            _kill_self(signal.SIGINT)
+    assert guard.repeats == 1 and guard.received == signal.SIGINT
+    assert signal.getsignal(signal.SIGINT) == before
+
+
 def _signal_while_busy(*drives: RecordingDrive) -> None:
     """SIGTERM while the main thread is busy (the raise held back) until the drives stopped."""
     with pytest.raises(Signalled), deferred_signals():

@@ -127,6 +127,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
     name = f"hbvs {args.command}"
+    try:
+        return _run_command(args, name)
+    except KeyboardInterrupt as exc:  # a second signal as the guard let go: the run had ended
+        stop = exc if isinstance(exc, Signalled) else Signalled(interrupt_signal(exc))
+        _say(f"{name}: {stop}")
+        return stop.exit_status
+
+
+def _run_command(args: argparse.Namespace, name: str) -> int:
+    """The command under the signal guard; its exit status (see :func:`main`)."""
     with _warning_lines(), SignalGuard() as guard:
         try:
             code = int(args.func(args))

@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     import cv2
 
     from hbvs.core.errors import InputError
-    from hbvs.record.outputs import IMAGE_OUT_SUFFIXES, output_file
+    from hbvs.record.outputs import IMAGE_OUT_SUFFIXES, output_file, replace_link
     from hbvs.sources.camera import open_live_camera
     from hbvs.vision.features import FeatureParams, detect
 
@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
             "at a textured, well-lit view (a newspaper on the wall works) and try again"
         )
     try:
-        written = cv2.imwrite(str(args.out), image)
+        written = cv2.imwrite(str(replace_link(args.out)), image)
     except cv2.error:
         written = False
     if not written:

@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     from hbvs.core.camera_files import load_camera
     from hbvs.core.errors import InputError
     from hbvs.core.imageio import read_image
-    from hbvs.record.outputs import IMAGE_OUT_SUFFIXES, output_file
+    from hbvs.record.outputs import IMAGE_OUT_SUFFIXES, output_file, replace_link
     from hbvs.vision.draw import draw_estimate
     from hbvs.vision.estimator import estimate_pair
 
@@ -102,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
             camera.corners(),
         )
         try:
-            written = cv2.imwrite(str(args.draw), picture)
+            written = cv2.imwrite(str(replace_link(args.draw)), picture)
         except cv2.error:
             written = False
         if not written:

@@ -146,10 +146,9 @@ def run(args: argparse.Namespace) -> int:
             else "no cross-track error measured"
         )
         verdict = "last key reached" if d["reached_target"] else "last key NOT reached"
-        print(
-            f"repeated {st['keys']} keys in {summary.end_time_s:.1f} s "
-            f"({st['repeat_over_teach']:.2f} x the teaching): {track}"
-        )
+        ratio = st["repeat_over_teach"]
+        pace = f"{ratio:.2f} x the teaching" if ratio is not None else "the teaching's time unknown"
+        print(f"repeated {st['keys']} keys in {summary.end_time_s:.1f} s ({pace}): {track}")
         print(
             f"ended {summary.stop_reason}: error {fe['position_m'] * 1000:.2f} mm, "
             f"{fe['heading_deg']:.3f} deg: {verdict}"

@@ -116,7 +116,12 @@ class RouteConfig(Params):
         "l", description="the shipped shape hbvs teach drives in simulation"
     )
     teach_speed_m_s: float = Field(
-        0.05, gt=0, le=10, description="speed of the simulated teaching drive"
+        # at least 5 mm/s: a slower drive's time limit (twice the route's length over the speed)
+        # would run for days of simulated time (1e-9 m/s: 60 years)
+        0.05,
+        ge=0.005,
+        le=10,
+        description="speed of the simulated teaching drive (and of keyboard teaching)",
     )
     arena: ArenaConfig = ArenaConfig()
     keys: KeyRule = KeyRule()

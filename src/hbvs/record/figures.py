@@ -20,6 +20,7 @@ import numpy as np
 
 from hbvs.config import SimConfig, resolve_config
 from hbvs.core.errors import InputError
+from hbvs.record.outputs import replace_link
 from hbvs.record.runlog import load_log
 
 #: The most log rows a figure is drawn from: a longer log is thinned evenly (every k-th row,
@@ -45,7 +46,7 @@ def _column(log: dict[str, list[str]], name: str) -> np.ndarray:
 
 def _finish(fig: plt.Figure, path: Path) -> Path:
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(replace_link(path), dpi=110)
     plt.close(fig)
     return path
 

@@ -301,3 +301,16 @@ def output_folder(
     if not writable_folder(base):
         raise ConfigError(f"{what} {path}: cannot create it inside {base} (not a writable folder)")
     return path
+
+
+def replace_link(path: str | os.PathLike[str]) -> Path:
+    """``path``, about to be written: a symbolic link there is removed first.
+
+    A writer opening a link writes into what it points to, which may be a file the user owns
+    outside the run; with the link gone the output is a new file in its place, and the link's
+    target is left as it was (as ``--overwrite`` treats a run folder's links).
+    """
+    out = Path(path)
+    if out.is_symlink():
+        out.unlink()
+    return out

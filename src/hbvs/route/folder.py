@@ -212,6 +212,14 @@ def _number(doc: Mapping[str, Any], key: str, folder: Path, what: str) -> float:
     return float(value)
 
 
+def _duration(doc: Mapping[str, Any], key: str, folder: Path, what: str) -> float:
+    """A time (s) that cannot be negative."""
+    value = _number(doc, key, folder, what)
+    if value < 0:
+        raise _fail(folder, f"{what}: {key} = {value:g} s cannot be negative")
+    return value
+
+
 def _pose(doc: Any, folder: Path, what: str) -> Pose:
     if not isinstance(doc, Mapping):
         raise _fail(folder, f"{what} must be a table with x_m, z_m, phi_deg")
@@ -361,7 +369,7 @@ def read_route(folder: Path | str, *, images: bool = True) -> Route:
         path=_path(doc.get("path"), folder, "path"),
         camera=camera,
         source=dict(doc.get("source") or {}),
-        teach_time_s=_number(doc, "teach_time_s", folder, ROUTE_FILE),
+        teach_time_s=_duration(doc, "teach_time_s", folder, ROUTE_FILE),
         path_truth=None if truth is None else _path(truth, folder, "path_truth"),
         folder=folder,
         skipped=tuple(skipped),

@@ -195,14 +195,17 @@ class SignalGuard:
         if not self.active:
             return
         signal.set_wakeup_fd(self._old_wakeup)
-        for s, old in self._old.items():
-            signal.signal(s, old)
         self._closing = True
         try:
             self._wake_w.send(b"\0")
         except OSError:
             pass
+        # the watcher goes first, under the guard's own handlers: a second signal while it
+        # ends is recorded, not raised inside this method (the previous handlers, restored
+        # before, raised KeyboardInterrupt out of the join)
         self._thread.join(timeout=2.0)
+        for s, old in self._old.items():
+            signal.signal(s, old)
         self._wake_r.close()
         self._wake_w.close()
         _REGISTRY.guard = None

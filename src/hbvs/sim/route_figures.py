@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from hbvs.config.route import ArenaConfig
+from hbvs.record.outputs import replace_link
 from hbvs.record.runlog import read_log
 from hbvs.route.geometry import track
 
@@ -68,6 +69,6 @@ def route_figure(
     if runs:
         along.legend(fontsize=6, loc="best")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(replace_link(path), dpi=110)
     plt.close(fig)
     return path

@@ -23,6 +23,7 @@ from hbvs.config import SimConfig
 from hbvs.core.errors import ConfigError
 from hbvs.core.tomlio import deep_merge
 from hbvs.sim.route_faults import ROUTE_FAULTS, without_keys
+from hbvs.studies.sweep_run import raise_if_interrupted
 
 METHODS = ("hbvs", "odometry", "heading")
 
@@ -95,6 +96,7 @@ def run_teach(task: TeachTask) -> dict[str, Any]:
     from hbvs.sim.routes import teach
 
     s = teach(SimConfig.model_validate(task.config), Path(task.folder), figures=False)
+    raise_if_interrupted(s)
     return {"folder": task.folder, "converged": s.converged, "keys": s.state["keys"]}
 
 
@@ -114,6 +116,7 @@ def run_repeat(task: RepeatTask) -> dict[str, Any]:
         start_offset=offset,
         method=task.method,
     )
+    raise_if_interrupted(s)
     st, d = s.state, s.as_dict()
     route = json.loads((Path(task.route) / "route.json").read_text(encoding="utf-8"))
     return {

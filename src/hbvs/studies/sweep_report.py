@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from hbvs.record.outputs import replace_link
 from hbvs.studies.rows import CANNOT_START, RUN_ERROR, write_rows
 
 
@@ -151,7 +152,7 @@ def convergence_maps(
             axes[0][0].legend(legend.values(), legend.keys(), loc="lower left", fontsize=8)
         fig.tight_layout()
         path = Path(out_dir) / f"map_{name.replace(':', '_')}.png"
-        fig.savefig(path, dpi=100)
+        fig.savefig(replace_link(path), dpi=100)
         plt.close(fig)
         paths.append(path)
     return paths

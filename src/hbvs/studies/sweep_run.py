@@ -60,9 +60,18 @@ def run_task(task: Task) -> dict[str, Any]:
         return failed_row(task, CANNOT_START, str(exc))
     except Exception as exc:  # any other error of one run: recorded, the sweep goes on
         return failed_row(task, RUN_ERROR, f"{type(exc).__name__}: {exc}")
-    if s.stop_reason is StopReason.INTERRUPTED:  # in this process: the sweep stops, no row
-        raise Signalled(signal.Signals[s.signal] if s.signal else signal.SIGINT)
+    raise_if_interrupted(s)
     return task_row(task, s)
+
+
+def raise_if_interrupted(summary: Any) -> None:
+    """A run a stop signal ended in this process stops the whole study (no row): raise it.
+
+    The run itself ended cleanly (its robot stopped, its log kept); without this, a study run
+    in one process would go on to its next run on every Ctrl-C.
+    """
+    if summary.stop_reason is StopReason.INTERRUPTED:
+        raise Signalled(signal.Signals[summary.signal] if summary.signal else signal.SIGINT)
 
 
 class SweepInterrupted(Signalled):
