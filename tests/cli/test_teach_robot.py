@@ -145,11 +145,13 @@ def test_teaching_says_once_that_the_camera_is_slower_than_the_loop():
     import warnings
 
     from hbvs.cli.teach_robot import LiveFrames
+    from hbvs.core.camera import Camera
     from hbvs.core.errors import HbvsWarning
 
     from ..runtime.test_sensor import TalliedSource
 
-    frames = LiveFrames(TalliedSource(np.zeros((8, 8), np.uint8), 3.0), loop_hz=10.0)
+    source = TalliedSource(np.zeros((8, 8), np.uint8), 3.0)
+    frames = LiveFrames(source, Camera.from_fov(8, 8, 60.0), loop_hz=10.0)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         for t in range(3):

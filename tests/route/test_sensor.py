@@ -4,6 +4,7 @@ frame's age in the latency."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from hbvs.core.measurement import Measurement
 from hbvs.route.progress import Phase, RouteProgress
@@ -64,3 +65,25 @@ def test_following_registers_the_key_ahead_only_and_a_live_frame_s_age_is_latenc
     m = sensor.sense(1.0).measurement
     assert registrar.calls == [2] and progress.measured == 2
     assert m.latency_s == 0.12
+
+
+def test_the_live_frames_are_counted_checked_and_a_slow_camera_said_once():
+    import warnings
+
+    from hbvs.core.camera import Camera
+    from hbvs.core.errors import HbvsWarning, InputError
+    from hbvs.route.sensor import LiveGrab
+
+    from ..runtime.test_sensor import TalliedSource
+
+    frame = np.zeros((8, 8), np.uint8)
+    grab = LiveGrab(TalliedSource(frame, 3.0), Camera.from_fov(8, 8, 60.0), loop_hz=10.0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        got = [grab(float(t)) for t in range(3)]
+    said = [str(w.message) for w in caught if issubclass(w.category, HbvsWarning)]
+    assert len(said) == 1 and "slower than the loop's 10 Hz" in said[0]
+    assert grab.frames == 3 and [f.t for f in got] == [0.0, 1.0, 2.0]
+    other = LiveGrab(TalliedSource(frame, 9.0), Camera.from_fov(16, 8, 60.0), loop_hz=10.0)
+    with pytest.raises(InputError, match="camera frame"):
+        other(0.0)  # a frame of another size than the calibration: the run ends

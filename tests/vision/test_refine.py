@@ -36,7 +36,7 @@ from hbvs.vision.guard import HOLD_OUT_EVERY, Refinement
 from hbvs.vision.refine import WINDOW_MARGIN_PX, TargetCorners, converging, trackable
 
 from ..support import DATA
-from .optics import optics_pair, zoom_sequence
+from .optics import optics_pair, similarity, zoom_sequence
 
 #: Ours may be this much above OpenCV's mean corner error, or this many pixels (issue 22) ...
 TOLERANCE = 1.05
@@ -55,16 +55,6 @@ PHOTOS = {
 @cache
 def photo(name: str) -> np.ndarray:
     return read_image(PHOTOS[name], grey=True)
-
-
-def similarity(scale: float, rot_deg: float, src_centre, dst_centre) -> np.ndarray:
-    """The map: about ``src_centre``, turn by ``rot_deg`` and scale; then to ``dst_centre``."""
-    c = scale * math.cos(math.radians(rot_deg))
-    s = scale * math.sin(math.radians(rot_deg))
-    to_origin = np.array([[1, 0, -src_centre[0]], [0, 1, -src_centre[1]], [0, 0, 1.0]])
-    turn = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
-    to_dst = np.array([[1, 0, dst_centre[0]], [0, 1, dst_centre[1]], [0, 0, 1.0]])
-    return to_dst @ turn @ to_origin
 
 
 def view(src: np.ndarray, A: np.ndarray, size: tuple[int, int], k: int = 4) -> np.ndarray:

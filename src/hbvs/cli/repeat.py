@@ -189,45 +189,6 @@ def _key_views(route: Any, camera: Any, config: Any) -> tuple[Any, list[Any]]:
     return registrar, views
 
 
-class LiveGrab:
-    """The route sensor's frames from a live camera, counted and checked.
-
-    Parameters
-    ----------
-    source : Source
-        The camera (a :class:`~hbvs.sources.camera.LatestFrame` or a ROS 2 camera).
-    camera : Camera
-        The calibration: a frame of another size ends the run (camera lost).
-    loop_hz : float
-        The loop's rate: a camera that publishes slower is said once.
-    """
-
-    def __init__(self, source: Any, camera: Any, loop_hz: float) -> None:
-        self.source = source
-        self.camera = camera
-        self.loop_hz = loop_hz
-        self.frames = 0
-        self._said_slow = False
-
-    def __call__(self, t: float) -> Any:
-        """The latest frame at loop time ``t`` (s), with its age (s)."""
-        import time
-
-        from hbvs.core.imageio import check_image
-        from hbvs.route.sensor import Frame
-        from hbvs.runtime.sensor import warn_if_slow
-
-        _, image = self.source.read()
-        image = check_image(image, "camera frame")
-        self.camera.check_image_size(image.shape[1], image.shape[0], "camera frame")
-        self.frames += 1
-        if not self._said_slow:
-            self._said_slow = warn_if_slow(self.source, self.loop_hz)
-        received = getattr(self.source, "arrived_s", None)
-        age = time.monotonic() - received if received else 0.0
-        return Frame(t, image, None, age)
-
-
 def repeat_on_robot(
     args: argparse.Namespace, config: Any, route_dir: Path, config_file: Any
 ) -> int:
@@ -246,7 +207,7 @@ def repeat_on_robot(
     from hbvs.route.frame import repeat_frame
     from hbvs.route.geometry import relative_pose
     from hbvs.route.progress import RouteProgress
-    from hbvs.route.sensor import RouteSensor
+    from hbvs.route.sensor import LiveGrab, RouteSensor
     from hbvs.runtime.loop import LoopTiming
     from hbvs.runtime.step import RunInfo
     from hbvs.sources.ros2 import open_ros2_camera, run_camera

@@ -14,29 +14,27 @@ from hbvs.cli.robot_args import ros2_options
 
 
 class LiveFrames:
-    """The loop's sensor while teaching on a robot: the camera's frames, nothing measured
-    (the teacher registers them).
+    """The loop's sensor while teaching on a robot: the camera's frames (see
+    :class:`~hbvs.route.sensor.LiveGrab`), nothing measured (the teacher registers them).
     """
 
-    def __init__(self, source: Any, loop_hz: float) -> None:
-        self.source = source
-        self.loop_hz = loop_hz
-        self.frames = 0
-        self._said_slow = False
+    def __init__(self, source: Any, camera: Any, loop_hz: float) -> None:
+        from hbvs.route.sensor import LiveGrab
+
+        self.grab = LiveGrab(source, camera, loop_hz)
+
+    @property
+    def frames(self) -> int:
+        """Frames read so far."""
+        return self.grab.frames
 
     def sense(self, t: float) -> Any:
-        """The camera's latest frame (a camera slower than the loop is said once)."""
-        from hbvs.core.imageio import check_image
+        """The camera's latest frame."""
         from hbvs.core.measurement import Measurement
-        from hbvs.runtime.sensor import warn_if_slow
         from hbvs.runtime.step import Sight
 
-        _, image = self.source.read()
-        image = check_image(image, "camera frame")
-        self.frames += 1
-        if not self._said_slow:
-            self._said_slow = warn_if_slow(self.source, self.loop_hz)
-        return Sight(Measurement.invalid(t, "teaching: driven by hand"), image)
+        frame = self.grab(t)
+        return Sight(Measurement.invalid(t, "teaching: driven by hand"), frame.image)
 
     def measure(self, t: float) -> Any:
         """Nothing is measured while teaching."""
@@ -88,7 +86,7 @@ def teach_on_robot(args: argparse.Namespace, config: Any) -> int:
             taught,
         )
         driver = KeyboardDriver(keys.read, config.route.teach_speed_m_s, args.turn_rate)
-        sensor = LiveFrames(source, 1.0 / timing.period_s)
+        sensor = LiveFrames(source, camera, 1.0 / timing.period_s)
         print(HELP, file=sys.stderr)
         frame = teach_frame(lambda: teacher.odometry, None)
         info = RunInfo(config, camera, None, simulated=False, frame=frame)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -10,8 +11,10 @@ import numpy as np
 
 from hbvs.core.camera import Camera
 from hbvs.core.geometry import Pose
+from hbvs.core.imageio import check_image
 from hbvs.core.measurement import Measurement
 from hbvs.route.progress import Phase, RouteProgress, choose_key
+from hbvs.runtime.sensor import warn_if_slow
 from hbvs.runtime.step import Sight
 from hbvs.vision.params import EstimatorParams
 from hbvs.vision.tracking import make_estimator
@@ -27,6 +30,39 @@ class Frame:
     image: np.ndarray | None = None
     truth: Pose | None = None
     age_s: float = 0.0
+
+
+class LiveGrab:
+    """Frames from a live camera for a route's loop (repeating, teaching), counted and checked.
+
+    Parameters
+    ----------
+    source : Source
+        The camera (a :class:`~hbvs.sources.camera.LatestFrame` or a ROS 2 camera).
+    camera : Camera
+        The calibration: a frame of another size ends the run (camera lost).
+    loop_hz : float
+        The loop's rate: a camera that publishes slower is said once.
+    """
+
+    def __init__(self, source: Any, camera: Camera, loop_hz: float) -> None:
+        self.source = source
+        self.camera = camera
+        self.loop_hz = loop_hz
+        self.frames = 0
+        self._said_slow = False
+
+    def __call__(self, t: float) -> Frame:
+        """The latest frame at loop time ``t`` (s), with its age (s)."""
+        _, image = self.source.read()
+        image = check_image(image, "camera frame")
+        self.camera.check_image_size(image.shape[1], image.shape[0], "camera frame")
+        self.frames += 1
+        if not self._said_slow:
+            self._said_slow = warn_if_slow(self.source, self.loop_hz)
+        received = getattr(self.source, "arrived_s", None)
+        age = time.monotonic() - received if received else 0.0
+        return Frame(t, image, None, age)
 
 
 class FrameLike(Protocol):
