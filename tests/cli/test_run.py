@@ -82,3 +82,22 @@ def test_a_stop_the_robot_does_not_confirm_is_a_fault_after_the_summary(
     assert "did not confirm the stop (not confirmed): it may still be moving" in lines[0]
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["robot_stop"] == "not confirmed"
+
+
+def test_a_camera_that_fails_mid_run_is_one_line_named_after_the_command(tmp_path, capsys, world):
+    """A frame of another size than the calibration ends the run at once as camera lost: one
+    line on the error stream, ``hbvs run: error: camera lost: ...``, exit 1, robot stopped."""
+    import cv2
+    import numpy as np
+
+    d, _ = world
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    cv2.imwrite(str(frames / "f0.png"), np.zeros((100, 100), np.uint8))
+    argv = ["run", "--camera", str(frames), "--robot", "dry-run", "--target", str(d / "target.png")]
+    argv += ["--calibration", str(d / "camera.yaml"), "--out", str(tmp_path / "run")]
+    assert main(argv) == 1
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("hbvs run: error: camera lost:"), lines
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["stop_reason"] == "camera lost"

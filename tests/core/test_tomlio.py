@@ -42,15 +42,16 @@ def test_refuses_deep_or_huge_files(tmp_path, text, match):
     with pytest.raises(ConfigError, match=match) as info:
         read_toml(_toml(tmp_path, text))
     assert "\n" not in str(info.value)
+    assert "number too long" not in str(info.value)  # once wrapped as one (a ValueError too)
 
 
 def test_a_pipe_or_a_device_is_refused_at_once(tmp_path):
     fifo = tmp_path / "c.toml"
     os.mkfifo(fifo)
-    with pytest.raises(ConfigError, match="not a regular file"):
-        read_toml(fifo)
-    with pytest.raises(ConfigError, match="not a regular file"):
-        read_toml("/dev/zero")
+    for path in (fifo, "/dev/zero"):
+        with pytest.raises(ConfigError, match="not a regular file") as info:
+            read_toml(path)
+        assert str(info.value).startswith("config path") and "number" not in str(info.value)
 
 
 def test_empty_path_is_refused():

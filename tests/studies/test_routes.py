@@ -62,9 +62,12 @@ def test_names_are_checked_and_all_means_every_one():
     assert parse_names("all", tuple(ROUTE_FAULTS), "--faults") == list(ROUTE_FAULTS)
     with pytest.raises(ConfigError, match="--faults: rain; choose from none, brighter"):
         parse_names("none,rain", tuple(ROUTE_FAULTS), "--faults")
+    with pytest.raises(ConfigError, match="--faults: an empty name in 'none,,kidnap'"):
+        parse_names("none,,kidnap", tuple(ROUTE_FAULTS), "--faults")  # once taken as none,kidnap
+    assert parse_names("kidnap,none,kidnap", tuple(ROUTE_FAULTS), "--faults") == ["kidnap", "none"]
 
 
 def test_a_bad_name_on_the_command_line_is_one_line_before_any_work(tmp_path, capsys):
-    assert main(["routes", "--shapes", "l,spiral", "--out", str(tmp_path / "s")]) == 1
+    assert main(["routes", "--shapes", "l,spiral", "--out", str(tmp_path / "s")]) == 2
     assert "--shapes: spiral; choose from straight, l, s, loop, eight" in one_line_error(capsys)
     assert not (tmp_path / "s").exists()

@@ -21,8 +21,10 @@ def exit_status(summary: Mapping[str, Any]) -> int:
     return 1 if StopReason(summary["stop_reason"]).fault else EXIT_NOT_REACHED
 
 
-def report_real_run(summary: Any, run_dir: Path, as_json: bool) -> int:
+def report_real_run(summary: Any, run_dir: Path, as_json: bool, command: str = "hbvs run") -> int:
     """Print what a run on hardware did (its summary as JSON, or two lines); its exit status.
+
+    A fault is one line on the error stream, ``COMMAND: error: ...`` as every other error.
 
     Raises
     ------
@@ -42,7 +44,7 @@ def report_real_run(summary: Any, run_dir: Path, as_json: bool) -> int:
         print(f"ended {summary.stop_reason} after {summary.end_time_s:.1f} s{said}")
         print(f"run folder: {run_dir}")
     if fault:  # what went wrong, on the error stream (the summary has it too)
-        print(f"error: {summary.message}", file=sys.stderr)
+        print(f"{command}: error: {summary.message}", file=sys.stderr)
     check_stopped(summary.robot_stop)
     return exit_status(summary)
 

@@ -255,4 +255,4 @@ def repeat_on_robot(
             return run_summary(result, follower, config, wall_s, real=real)
 
         summary = execute(run, summarise)
-    return report_real_run(summary, run_dir.path, args.json)
+    return report_real_run(summary, run_dir.path, args.json, "hbvs repeat")

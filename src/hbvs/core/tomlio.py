@@ -69,6 +69,8 @@ def read_toml(path: Path) -> dict[str, Any]:
     path = Path(path)
     try:
         table = _parse(path)
+    except ConfigError:  # _parse's own (a device, too large): a ValueError, kept as it is
+        raise
     except FileNotFoundError:
         raise ConfigError(f"config file not found: {path}") from None
     except IsADirectoryError:

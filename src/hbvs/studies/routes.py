@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from hbvs.config import SimConfig
-from hbvs.core.errors import ConfigError
+from hbvs.core.errors import UsageError
 from hbvs.core.tomlio import deep_merge
 from hbvs.sim.route_faults import ROUTE_FAULTS, without_keys
 from hbvs.studies.sweep_run import raise_if_interrupted
@@ -75,20 +75,27 @@ class RepeatTask:
 def parse_names(text: str, known: Sequence[str], what: str) -> list[str]:
     """Comma-separated names, each one of ``known`` (``all`` for every one).
 
+    A name given twice counts once.
+
     Raises
     ------
-    ConfigError
-        An unknown name, or none.
+    UsageError
+        An unknown name, an empty one (two commas), or none (a command-line mistake: exit 2).
     """
-    names = [n.strip() for n in text.split(",") if n.strip()]
+    names = [n.strip() for n in text.split(",")]
     if names == ["all"]:
         return list(known)
+    if "" in names and names != [""]:
+        raise UsageError(
+            f"{what}: an empty name in {text!r:.60}; give names separated by single commas"
+        )
+    names = [n for n in names if n]
     unknown = [n for n in names if n not in known]
     if unknown or not names:
-        raise ConfigError(
+        raise UsageError(
             f"{what}: {', '.join(unknown) or 'none given'}; choose from {', '.join(known)}"
         )
-    return names
+    return list(dict.fromkeys(names))
 
 
 def run_teach(task: TeachTask) -> dict[str, Any]:
