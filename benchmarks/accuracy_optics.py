@@ -6,7 +6,7 @@ the ground truth) of:
 - ``plain``: plain OpenCV (SIFT 2000, ratio 0.8, ``cv2.findHomography`` with USAC_MAGSAC);
 - ``fit``: hbvs's robust fit alone (``refine_passes = 0``);
 - ``loose``: hbvs with the refinement judged as before issue 22 (grey levels as they are, any
-  held-out gain kept: ``strict=False``);
+  held-out gain kept: ``Estimator(..., strict=False)``);
 - ``returned``: what ``Estimator.estimate`` returns by default.
 
 A pair is ``within`` when ``returned <= max(1.05 plain, plain + 0.05)``; pairs where plain
@@ -32,10 +32,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tests.vision.optics import optics_pair, zoom_sequence  # noqa: E402
+from tests.vision.optics import zoom_lens_pair  # noqa: E402
 from tests.vision.test_refine import PHOTOS, photo, plain_opencv  # noqa: E402
 
-import hbvs.vision.refine as refine_module  # noqa: E402
 from hbvs.core.camera import Camera  # noqa: E402
 from hbvs.core.geometry import transfer_distance  # noqa: E402
 from hbvs.core.imageio import read_image  # noqa: E402
@@ -48,20 +47,6 @@ def error(H: np.ndarray | None, truth: np.ndarray, corners: np.ndarray) -> float
     return transfer_distance(H, truth, corners) if H is not None else math.inf
 
 
-def loose_estimate(target: np.ndarray, camera: Camera, current: np.ndarray) -> np.ndarray | None:
-    """The estimate with the refinement judged as before issue 22."""
-    original = refine_module.refine_homography
-
-    def loose(*args, **kwargs):
-        return original(*args, **{**kwargs, "strict": False})
-
-    refine_module.refine_homography = loose
-    try:
-        return Estimator(target, camera, EstimatorParams()).estimate(current).H_pixels
-    finally:
-        refine_module.refine_homography = original
-
-
 def measure(label: str, target: np.ndarray, current: np.ndarray, truth: np.ndarray) -> dict:
     h, w = target.shape[:2]
     camera = Camera.from_fov(w, h, 60.0)
@@ -69,11 +54,13 @@ def measure(label: str, target: np.ndarray, current: np.ndarray, truth: np.ndarr
     H_cv, _ = plain_opencv(target, current)
     fit = Estimator(target, camera, EstimatorParams(refine_passes=0)).estimate(current)
     est = Estimator(target, camera, EstimatorParams()).estimate(current)
+    # the refinement judged as before issue 22 (as the tracking front end still judges it)
+    loose = Estimator(target, camera, EstimatorParams(), strict=False).estimate(current)
     row = {
         "pair": label,
         "plain": error(H_cv, truth, corners),
         "fit": error(fit.H_pixels, truth, corners),
-        "loose": error(loose_estimate(target, camera, current), truth, corners),
+        "loose": error(loose.H_pixels, truth, corners),
         "returned": error(est.H_pixels, truth, corners),
         "kept": any(r.accepted for r in est.refinements),
     }
@@ -94,11 +81,9 @@ def pairs(sizes: list[tuple[int, int]], offsets: list[int]):
         )
     for size, offset, name in itertools.product(sizes, offsets, PHOTOS):
         for zoom, turn, direction in itertools.product((1.3, 1.8, 2.5), (0, 20), ("in", "out")):
-            seed = sum(map(ord, name)) + int(10 * zoom) * 100 + turn + offset
-            wide, long = zoom_sequence(zoom, turn, seed)
-            target, current = (wide, long) if direction == "in" else (long, wide)
             label = f"{name} {size[0]}x{size[1]} +{offset} zoom {zoom} turn {turn} {direction}"
-            yield (label, *optics_pair(photo(name), size, target, current, seed))
+            pair = zoom_lens_pair(photo(name), name, zoom, turn, direction, size, offset)
+            yield (label, *pair)
 
 
 #: Image sizes the study accepts (pixels): small enough to finish, large enough for SIFT.

@@ -178,3 +178,24 @@ def zoom_sequence(zoom: float, turn_deg: float, seed: int) -> tuple[Optics, Opti
         jpeg_quality=int(rng.integers(80, 95)),
     )
     return wide, long
+
+
+def zoom_lens_pair(
+    photo: np.ndarray,
+    name: str,
+    zoom: float,
+    turn_deg: float,
+    direction: str,
+    size: tuple[int, int],
+    offset: int = 0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The zoom-lens pair of the tests and of ``benchmarks/accuracy_optics.py``.
+
+    ``direction`` ``"in"``: the wide view is the target, the zoomed one the current image;
+    ``"out"``: the reverse. The exposures come from a seed made of the photo's ``name``, the
+    zoom, the turn and ``offset`` (another offset, other exposures of the same views).
+    """
+    seed = sum(map(ord, name)) + int(10 * zoom) * 100 + round(turn_deg) + offset
+    wide, long = zoom_sequence(zoom, turn_deg, seed)
+    target, current = (wide, long) if direction == "in" else (long, wide)
+    return optics_pair(photo, size, target, current, seed)

@@ -36,7 +36,7 @@ from hbvs.vision.guard import HOLD_OUT_EVERY, Refinement
 from hbvs.vision.refine import WINDOW_MARGIN_PX, TargetCorners, converging, trackable
 
 from ..support import DATA
-from .optics import optics_pair, similarity, zoom_sequence
+from .optics import similarity, zoom_lens_pair
 
 #: Ours may be this much above OpenCV's mean corner error, or this many pixels (issue 22) ...
 TOLERANCE = 1.05
@@ -233,11 +233,8 @@ OPTICS_LOST = [
 
 
 def optics_comparison(name: str, zoom: float, turn: float, direction: str, size=(320, 240)):
-    seed = sum(map(ord, name)) + int(10 * zoom) * 100 + round(turn)
-    wide, long = zoom_sequence(zoom, turn, seed)
-    target, current = (wide, long) if direction == "in" else (long, wide)
     label = f"optics {name} {size[0]}x{size[1]} zoom {zoom} turn {turn} {direction}"
-    return compare(label, *optics_pair(photo(name), size, target, current, seed))
+    return compare(label, *zoom_lens_pair(photo(name), name, zoom, turn, direction, size))
 
 
 @pytest.mark.parametrize(("name", "zoom", "turn", "direction"), OPTICS_LOST, ids=str)
