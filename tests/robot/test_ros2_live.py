@@ -276,6 +276,35 @@ def test_a_best_effort_640x480_camera_homes_in_real_time_over_large_data(
     assert frames["received"] >= 0.5 * frames["published"] > 0, frames
 
 
+def test_hbvs_repeats_a_route_in_real_time_over_best_effort_large_data(ros_python, tmp_path):
+    """The L route again, as deployed: the arena's camera at 10 Hz on the wall clock, best
+    effort, 640x480 over Fast DDS's LARGE_DATA transports; the robot ends at the last key,
+    stopped, and the frames were counted (published against received)."""
+    from hbvs.cli import main
+    from hbvs.core.geometry import Pose
+    from hbvs.route.folder import read_route
+    from hbvs.route.geometry import relative_pose
+
+    route = tmp_path / "route"
+    assert main(["teach", "--shape", "l", "--no-figures", "--out", str(route)]) == 0
+    taught = read_route(route)
+    x, z, phi = taught.path_truth[0]
+    node = ["--start", f"{x},{z},{math.degrees(phi)}", "--scene", "arena", "--encoding", "mono8"]
+    node += ["--best-effort", "--fps", "10"]
+    hbvs = ["repeat", str(route), "--robot", "ros2", "--camera", "ros2", "--rate", "5"]
+    hbvs += ["--json", "--out", str(tmp_path / "run")]
+    env = {"FASTDDS_BUILTIN_TRANSPORTS": "LARGE_DATA"}
+    out = closed_loop(ros_python, tmp_path / "loop", node, hbvs, env=env)
+    assert out["code"] == 0, out["stderr"]
+    summary = json.loads(out["stdout"])
+    assert summary["stop_reason"] == "converged", summary["message"]
+    final = relative_pose(taught.keys[-1].truth, Pose(*out["node"]["final"]))
+    assert math.hypot(final.x, final.z) <= 0.01 and abs(math.degrees(final.phi)) <= 0.5, final
+    assert out["node"]["commands"][-1][1:] == [0.0, 0.0]  # the last command stopped it
+    frames = summary["camera_frames"]
+    assert frames["received"] >= 0.5 * frames["published"] > 0, frames
+
+
 #: The e-puck's 160x120 camera and the settings that home with it.
 SMALL = ROOT / "examples" / "epuck2_wifi.toml"
 
