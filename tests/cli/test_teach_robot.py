@@ -158,3 +158,52 @@ def test_teaching_says_once_that_the_camera_is_slower_than_the_loop():
             assert frames.sense(float(t)).image.shape == (8, 8)
     said = [str(w.message) for w in caught if issubclass(w.category, HbvsWarning)]
     assert len(said) == 1 and "slower than the loop's 10 Hz" in said[0] and frames.frames == 3
+
+
+def test_listening_places_each_frame_by_the_motion_heard_and_leaves_out_the_first():
+    from hbvs.cli.teach_robot import HeardTeacher
+    from hbvs.route.heard import HeardMotion
+
+    class Seen:
+        def __init__(self):
+            self.seen = []
+
+        def see(self, step, odometry=None):
+            self.seen.append((step, odometry))
+
+    now = [0.0]
+    heard, teacher = HeardMotion("commands"), Seen()
+    listening = HeardTeacher(teacher, heard, clock=lambda: now[0])
+    listening.step("before anything was heard")
+    heard.command(0.5, 0.1, 0.0)
+    now[0] = 0.5
+    listening.step("first")
+    now[0] = 1.0
+    listening.step("second")
+    assert [s for s, _ in teacher.seen] == ["first", "second"]
+    assert teacher.seen[0][1] == Pose(0.0, 0.0, 0.0)
+    assert teacher.seen[1][1].z == pytest.approx(0.05)
+
+
+@pytest.mark.parametrize(
+    ("extra", "said"),
+    [
+        (["--still", "3"], "--still is for teaching by listening: add --listen"),
+        (["--listen-odom", "/odom"], "--listen-odom is for teaching by listening"),
+        (["--listen"], "--listen teaches on a ROS 2 robot"),
+        (["--listen", "--robot", "dry-run", "--camera", "0"], "--listen hears a ROS 2 robot"),
+        (["--listen", "--robot", "ros2", "--camera", "0", "--still", "0"], "--still"),
+    ],
+)
+def test_listening_options_are_checked_before_anything_opens(tmp_path, capsys, extra, said):
+    with pytest.raises(SystemExit) as exc:
+        main(["teach", *extra, "--out", str(tmp_path / "r")])
+    assert exc.value.code == 2 and said in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+
+
+def test_a_listened_topic_that_is_no_ros2_name_is_refused_before_the_robot(tmp_path, capsys):
+    args = ["teach", "--listen", "--robot", "ros2", "--camera", "0", "--listen-odom", "bad name"]
+    assert main([*args, "--out", str(tmp_path / "r")]) == 1
+    assert "topic 'bad name' is not a ROS 2 name" in one_line_error(capsys)
+    assert not (tmp_path / "r").exists()

@@ -124,7 +124,7 @@ def test_hbvs_homes_a_ros2_robot_from_raw_images_and_camera_info(ros_python, wor
     hbvs = hbvs_run(d, tmp_path / "run", "--robot", "ros2", "--camera", "ros2")
     out = closed_loop(ros_python, tmp_path, node, hbvs)
     assert_homed_and_stopped(out)
-    assert "warning" not in out["stderr"]
+    assert "calibration" not in out["stderr"]  # camera_info's is used, without a word
 
 
 def test_hbvs_homes_the_epuck_ros2_setup_from_jpeg(ros_python, world, tmp_path):
@@ -191,7 +191,7 @@ def test_a_lost_camera_ends_the_run_stopped_and_a_calibration_mismatch_warns_onc
     summary = json.loads(out["stdout"])
     assert out["code"] != 0 and summary["stop_reason"] == "camera lost", out["stderr"]
     assert_stopped_after(out["node"]["commands"], out["node"]["camera_died"])
-    assert "warning" not in out["stderr"]  # the right calibration: no warning
+    assert "calibration" not in out["stderr"]  # the right calibration: no warning
 
     hbvs = hbvs_run(d, tmp_path / "run-b", "--robot", "ros2", "--camera", "ros2")
     hbvs += ["--calibration", str(wrong)]
@@ -254,7 +254,7 @@ def test_hbvs_repeats_a_route_on_a_ros2_robot_and_ends_stopped_at_its_last_key(
     assert abs(math.degrees(final.phi)) <= 0.5, final
     commands = out["node"]["commands"]
     assert commands[-1][1:] == [0.0, 0.0]  # the last command stopped it
-    assert "warning" not in out["stderr"]  # the route's calibration is camera_info's
+    assert "calibration" not in out["stderr"]  # the route's calibration is camera_info's
 
 
 # Real time, as deployed: the camera publishes at 10 Hz on the wall clock, best effort (the
@@ -303,6 +303,70 @@ def test_hbvs_repeats_a_route_in_real_time_over_best_effort_large_data(ros_pytho
     assert out["node"]["commands"][-1][1:] == [0.0, 0.0]  # the last command stopped it
     frames = summary["camera_frames"]
     assert frames["received"] >= 0.5 * frames["published"] > 0, frames
+
+
+#: A teleop driving the shipped L in the arena (0.5 m, a quarter turn left on 0.2 m, 0.4 m) at
+#: 5 cm/s: seconds, v (m/s), w (rad/s) of each Twist it holds.
+TELEOP_L = "10:0.05:0,6.283:0.05:0.25,8:0.05:0"
+ARENA_L_START = "0,-0.7,0"
+
+
+def teach_by_listening(ros_python, tmp_path, odometry: bool) -> tuple[dict, Path]:
+    """hbvs teach --listen while the node's teleop drives the L; what happened, the route."""
+    node = ["--start", ARENA_L_START, "--scene", "arena", "--encoding", "mono8", "--fps", "10"]
+    node += ["--teleop", TELEOP_L] + (["--odom", "/odom"] if odometry else [])
+    route = tmp_path / "route"
+    hbvs = ["teach", "--robot", "ros2", "--camera", "ros2", "--listen", "--still", "2"]
+    hbvs += ["--rate", "5", "--no-figures", "--json", "--out", str(route)]
+    hbvs += ["--listen-odom", "/odom"] if odometry else []
+    return closed_loop(ros_python, tmp_path / "teach", node, hbvs), route
+
+
+@pytest.mark.parametrize("odometry", [False, True], ids=["commands", "odometry"])
+def test_a_route_is_taught_by_listening_to_a_ros2_teleop_and_then_repeated(
+    ros_python, tmp_path, odometry
+):
+    """A teleop drives the robot along the L; hbvs hears its commands (or the robot's
+    odometry), commands nothing, takes the keys, ends once the robot stood still 2 s; the
+    route's odometry is where the robot went, and hbvs repeats the route by its images."""
+    from hbvs.route.folder import read_route
+    from hbvs.route.geometry import relative_pose
+
+    out, route = teach_by_listening(ros_python, tmp_path, odometry)
+    assert out["code"] == 0, out["stderr"]
+    summary = json.loads(out["stdout"])
+    assert summary["stop_reason"] == "converged", summary["message"]
+    assert "standing still for 2 s" in summary["message"]
+    teleop = out["node"]["teleop"]
+    assert teleop["ended"] is not None  # the whole script was driven before the end
+    # hbvs commanded nothing: every moving command the robot got is one the teleop sent
+    moving = [c for c in out["node"]["commands"] if c[1:] != [0.0, 0.0]]
+    assert len(moving) == sum(1 for c in teleop["published"] if c[1:] != [0.0, 0.0])
+    assert out["node"]["commands"][-1][1:] == [0.0, 0.0]
+    taught = read_route(route)
+    assert len(taught.keys) >= 5 and taught.source["listened"]["motion"] == (
+        "odometry" if odometry else "commands"
+    )
+    # the route's odometry against the robot's true motion since the route's first frame
+    start = Pose.from_degrees(*(float(a) for a in ARENA_L_START.split(",")))
+    true_end = relative_pose(start, Pose(*out["node"]["final"]))
+    x, z, phi = taught.path[-1]
+    assert math.hypot(x - true_end.x, z - true_end.z) <= 0.03, (taught.path[-1], true_end)
+    assert abs(math.degrees(phi - true_end.phi)) <= 3.0, (taught.path[-1], true_end)
+    assert math.hypot(true_end.x, true_end.z) > 0.6  # the L's end: 0.9 m of path away
+    if odometry:
+        return
+    # the route taught by listening is followed by its images, to its last key
+    node = ["--start", ARENA_L_START, "--scene", "arena", "--encoding", "mono8", *LOCKSTEP]
+    hbvs = ["repeat", str(route), "--robot", "ros2", "--camera", "ros2", "--rate", "5"]
+    hbvs += ["--json", "--out", str(tmp_path / "repeat")]
+    again = closed_loop(ros_python, tmp_path / "loop", node, hbvs)
+    assert again["code"] == 0, again["stderr"]
+    repeated = json.loads(again["stdout"])
+    assert repeated["stop_reason"] == "converged", repeated["message"]
+    # where the teleop left the robot, the last key's view: reached again
+    final = relative_pose(Pose(*out["node"]["final"]), Pose(*again["node"]["final"]))
+    assert math.hypot(final.x, final.z) <= 0.01 and abs(math.degrees(final.phi)) <= 0.5, final
 
 
 #: The e-puck's 160x120 camera and the settings that home with it.

@@ -56,7 +56,7 @@ def run_hbvs(
 ) -> dict:
     hbvs = subprocess.Popen(
         [sys.executable, "-m", "hbvs", *args],
-        env=env,
+        env={**env, "PYTHONFAULTHANDLER": "1"},  # a hung hbvs tells where (SIGABRT below)
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -73,9 +73,13 @@ def run_hbvs(
     try:
         out, err = hbvs.communicate(timeout=timeout_s)
     except subprocess.TimeoutExpired:
-        hbvs.kill()
-        out, err = hbvs.communicate()
-        err += "\n(netns_run: hbvs killed after the timeout)"
+        hbvs.send_signal(signal.SIGABRT)  # faulthandler prints every thread's stack
+        try:
+            out, err = hbvs.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            hbvs.kill()
+            out, err = hbvs.communicate()
+        err += "\n(netns_run: hbvs aborted after the timeout; its threads' stacks above)"
     return {"code": hbvs.returncode, "stdout": out, "stderr": err, "interrupted": interrupted}
 
 

@@ -47,21 +47,24 @@ def key() -> str:
 
 
 def build(folder: Path) -> Path:
-    """Build the environment in ``folder`` (once: a marker says it is complete); its Python."""
+    """Build the environment in ``folder`` (once: a marker says it is complete, with what it
+    holds; other requirements rebuild it); its Python.
+    """
     folder = Path(folder)
     folder.parent.mkdir(parents=True, exist_ok=True)
     python = folder / "bin" / "python"
     marker = folder / ".complete"
     with open(folder.parent / f".{folder.name}.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # one build at a time; the others wait and reuse it
-        if marker.is_file():
+        wanted = "\n".join(requirements()) + "\n"
+        if marker.is_file() and marker.read_text(encoding="utf-8") == wanted:
             return python
         venv.EnvBuilder(with_pip=True, clear=True).create(folder)
         cmd = [str(python), "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
         res = subprocess.run([*cmd, *requirements()], capture_output=True, text=True)
         if res.returncode != 0:
             raise RuntimeError(f"building the ROS 2 test environment failed:\n{res.stderr}")
-        marker.write_text("\n".join(requirements()) + "\n", encoding="utf-8")
+        marker.write_text(wanted, encoding="utf-8")
     return python
 
 

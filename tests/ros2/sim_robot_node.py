@@ -13,6 +13,12 @@ the loop: each command moves it for exactly DT seconds and is followed by a fram
 view (and a frame goes out whenever none went out for a while, so a lost frame does not stall
 the loop). Without it, the robot moves in real time at the last command held, and frames go
 out at ``--fps`` on the wall clock whatever the subscriber does (as a camera driver's do).
+
+``--odom TOPIC`` publishes the robot's true pose as ``nav_msgs/Odometry`` at 20 Hz (ROS's axes:
+``x`` the arena's ``z``, ``y`` minus its ``x``), as a robot driver's wheel odometry.
+``--teleop SECONDS:V:W,...`` drives the robot as a teleop does, from a node of its own: once
+``hbvs_listen`` subscribes to the command or odometry topic, it publishes each ``Twist`` of the
+script on the command topic at 10 Hz for its seconds, then zero for a second, then nothing.
 """
 
 from __future__ import annotations
@@ -73,6 +79,8 @@ def parse() -> argparse.Namespace:
         default="wall",
         help="the default scene's wall, or the route arena (start in its frame)",
     )
+    p.add_argument("--odom", default=None, metavar="TOPIC", help="publish odometry on it")
+    p.add_argument("--teleop", default=None, metavar="S:V:W,...", help="a teleop's script")
     p.add_argument("--ready", type=Path, required=True, help="written at the first frame")
     p.add_argument("--driving", type=Path, help="written at the first non-zero command")
     p.add_argument("--out", type=Path, required=True)
@@ -117,6 +125,12 @@ class SimRobot:
         self.frame_due = True
         self.driving_t: float | None = None
         self.camera_died: float | None = None
+        self.odom_pub = None
+        if args.odom:
+            from nav_msgs.msg import Odometry
+
+            self.odom_pub = self.node.create_publisher(Odometry, args.odom, 10)
+        self.teleop = Teleop(args) if args.teleop else None
 
     def on_cmd(self, msg) -> None:
         twist = msg.twist if self.args.stamped else msg
@@ -167,11 +181,26 @@ class SimRobot:
             self.info_pub.publish(self.info_message(stamp))
         self.frames += 1
 
+    def publish_odometry(self) -> None:
+        from nav_msgs.msg import Odometry
+
+        msg = Odometry()
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        msg.header.frame_id, msg.child_frame_id = "odom", "base_link"
+        msg.pose.pose.position.x, msg.pose.pose.position.y = self.pose.z, -self.pose.x
+        msg.pose.pose.orientation.z = float(np.sin(self.pose.phi / 2))
+        msg.pose.pose.orientation.w = float(np.cos(self.pose.phi / 2))
+        v, w = self.held(time.monotonic())
+        msg.twist.twist.linear.x, msg.twist.twist.angular.z = float(v), float(w)
+        self.odom_pub.publish(msg)
+
     def run(self, stop: threading.Event) -> None:
         executor = rclpy.executors.SingleThreadedExecutor()
         executor.add_node(self.node)
+        if self.teleop is not None:
+            executor.add_node(self.teleop.node)
         last = time.monotonic()
-        next_frame = last
+        next_frame = next_odom = last
         while not stop.is_set():
             executor.spin_once(timeout_sec=0.002)
             now = time.monotonic()
@@ -179,6 +208,11 @@ class SimRobot:
                 v, w = self.held(now)
                 self.pose = integrate_unicycle(self.pose, v, w, now - last)
             last = now
+            if self.odom_pub is not None and now >= next_odom:
+                self.publish_odometry()
+                next_odom = now + 0.05
+            if self.teleop is not None:
+                self.teleop.tick(now)
             dies = self.args.camera_dies
             camera_alive = dies is None or self.driving_t is None or now - self.driving_t < dies
             if not camera_alive and self.camera_died is None:
@@ -199,7 +233,56 @@ class SimRobot:
             "commands": self.commands,
             "frames": self.frames,
             "camera_died": self.camera_died,
+            "teleop": self.teleop.report() if self.teleop is not None else None,
         }
+
+
+class Teleop:
+    """A teleop in its own node: a script of ``(seconds, v, w)`` published at 10 Hz once
+    hbvs listens (see the module docstring)."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        self.script = [tuple(float(a) for a in seg.split(":")) for seg in args.teleop.split(",")]
+        self.script.append((1.0, 0.0, 0.0))
+        self.topics = [args.cmd_topic] + ([args.odom] if args.odom else [])
+        self.node = rclpy.create_node("teleop")
+        self.pub = self.node.create_publisher(Twist, args.cmd_topic, 10)
+        self.started: float | None = None
+        self.ended: float | None = None
+        self.next = 0.0
+        self.published: list[list[float]] = []
+
+    def listening(self) -> bool:
+        return any(
+            s.node_name == "hbvs_listen"
+            for topic in self.topics
+            for s in self.node.get_subscriptions_info_by_topic(topic)
+        )
+
+    def tick(self, now: float) -> None:
+        if self.ended is not None or now < self.next:
+            return
+        if self.started is None:
+            if not self.listening():
+                self.next = now + 0.1
+                return
+            self.started = now + 1.0  # hbvs's loop starts after its camera opens
+        elapsed = now - self.started
+        if elapsed < 0:
+            return
+        for seconds, v, w in self.script:
+            if elapsed < seconds:
+                msg = Twist()
+                msg.linear.x, msg.angular.z = v, w
+                self.pub.publish(msg)
+                self.published.append([now, v, w])
+                self.next = now + 0.1
+                return
+            elapsed -= seconds
+        self.ended = now
+
+    def report(self) -> dict:
+        return {"started": self.started, "ended": self.ended, "published": self.published}
 
 
 def main() -> None:
@@ -214,6 +297,8 @@ def main() -> None:
     finally:
         args.out.write_text(json.dumps(robot.report()))
         robot.node.destroy_node()
+        if robot.teleop is not None:
+            robot.teleop.node.destroy_node()
         rclpy.try_shutdown()
 
 

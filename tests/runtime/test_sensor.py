@@ -12,7 +12,7 @@ from hbvs.core.camera import Camera
 from hbvs.core.errors import HbvsWarning
 from hbvs.core.measurement import Measurement
 from hbvs.runtime.loop import LoopTiming, run_loop
-from hbvs.runtime.sensor import CameraSensor, warn_if_slow
+from hbvs.runtime.sensor import CameraSensor, FramePace, warn_if_slow
 from hbvs.sources.frame_tally import FrameTally
 from hbvs.vision.estimator import Estimate
 
@@ -118,3 +118,37 @@ def test_warn_if_slow_is_for_sources_that_count_their_frames():
         assert not warn_if_slow(OneFrameSource(frame), 10.0)  # counts nothing: cannot tell
     said = [str(w.message) for w in caught if issubclass(w.category, HbvsWarning)]
     assert len(said) == 1 and "lower --rate" in said[0]
+
+
+def test_a_loop_slower_than_configured_does_not_blame_a_camera_that_keeps_pace_with_it():
+    """A loop configured at 5 Hz that works 0.27 s between frames (a busy machine, or a camera
+    driven in lockstep: a frame after each command) gets frames at 3.7 Hz: not the camera's
+    fault. The same camera beside a loop that works 0.05 s between frames keeps it waiting."""
+    frame = np.zeros((8, 8), np.uint8)
+    busy, idle = FramePace(), FramePace()
+    for _ in range(10):
+        busy.add(0.27)
+        idle.add(0.05)
+    assert busy.own_hz() == pytest.approx(1 / 0.27) and idle.own_hz() == pytest.approx(20.0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert not warn_if_slow(TalliedSource(frame, 3.7), 5.0, busy)
+        assert warn_if_slow(TalliedSource(frame, 3.7), 5.0, idle)
+        assert warn_if_slow(TalliedSource(frame, 3.7), 5.0, FramePace())  # no pace yet: the rate
+    said = [str(w.message) for w in caught if issubclass(w.category, HbvsWarning)]
+    assert len(said) == 2 and all("slower than the loop's 5 Hz" in line for line in said)
+
+
+def test_the_pace_is_the_loop_s_time_between_reads_not_the_wait_inside_them():
+    now = [0.0]
+
+    class Slow(OneFrameSource):
+        def read(self):
+            now[0] += 0.06  # a camera that keeps each read waiting 60 ms
+            return super().read()
+
+    pace, source = FramePace(clock=lambda: now[0]), Slow(np.zeros((8, 8), np.uint8))
+    for _ in range(5):
+        pace.read(source)
+        now[0] += 0.01  # the loop's own work: 10 ms
+    assert pace.own_hz() == pytest.approx(100.0)  # the reads' waits not counted

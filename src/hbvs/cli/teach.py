@@ -87,6 +87,26 @@ def add_parser(sub: Any) -> None:
         metavar="SECONDS",
         help="the longest drive (default 600)",
     )
+    robot.add_argument(
+        "--listen",
+        action="store_true",
+        help="ROS 2: do not drive; hear a teleop (or any driver) on the robot's command topic "
+        "(--robot ros2[:TOPIC]; Twist or TwistStamped), or its odometry (--listen-odom), and "
+        "teach from what the robot is heard doing; hbvs publishes one zero command at the end",
+    )
+    robot.add_argument(
+        "--listen-odom",
+        metavar="TOPIC",
+        help="with --listen: place the frames by this nav_msgs/Odometry topic (the robot "
+        "driver's wheel odometry) instead of the commands heard",
+    )
+    robot.add_argument(
+        "--still",
+        type=positive(float, most=600),
+        metavar="SECONDS",
+        help="with --listen: the teaching ends once the robot has stood still this long after "
+        "moving (default 5)",
+    )
     ros2_camera_options(robot)
     recording_options(tc)
     tc.set_defaults(func=run, usage_error=tc.error)
@@ -237,3 +257,11 @@ def check_teach_options(args: argparse.Namespace) -> None:
         refuse_world_off_simulation(args)
     if args.robot is not None and args.shape is not None:
         args.usage_error("--shape is for simulation: on a robot, you drive the route")
+    if not args.listen:
+        for value, flag in ((args.listen_odom, "--listen-odom"), (args.still, "--still")):
+            if value is not None:
+                args.usage_error(f"{flag} is for teaching by listening: add --listen")
+    elif args.robot is None:
+        args.usage_error("--listen teaches on a ROS 2 robot: --robot ros2 --camera ros2")
+    elif args.still is None:
+        args.still = 5.0

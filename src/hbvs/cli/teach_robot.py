@@ -41,8 +41,86 @@ class LiveFrames:
         return self.sense(t).measurement
 
 
+class HeardTeacher:
+    """The teacher fed with the motion heard (``--listen``): each frame placed by the heard
+    odometry or commands (:class:`~hbvs.route.heard.HeardMotion`); frames before anything
+    was heard are left out (where the robot is is not known yet).
+    """
+
+    def __init__(self, teacher: Any, motion: Any, clock: Any = None) -> None:
+        import time
+
+        self.teacher = teacher
+        self.motion = motion
+        self.clock = clock or time.monotonic
+
+    def start(self, run: Any) -> None:
+        """The run begins."""
+        self.teacher.start(run)
+
+    def step(self, step: Any) -> None:
+        """One step: its frame, placed by the motion heard so far."""
+        pose = self.motion.pose(self.clock())
+        if pose is not None:
+            self.teacher.see(step, pose)
+
+    def close(self) -> None:
+        """The route is written."""
+        self.teacher.close()
+
+
+def listen_target(args: argparse.Namespace, ros2: Any) -> tuple[str, str]:
+    """``--listen``'s topic and what it carries: ``--listen-odom``'s odometry, else the
+    robot's command topic (names checked here, before anything opens).
+    """
+    from hbvs.robot.ros2_topics import resolve
+
+    if args.listen_odom is not None:
+        return resolve(args.listen_odom, ros2.namespace), "odometry"
+    return ros2.command_topic(args.robot), "commands"
+
+
+def open_listener(target: tuple[str, str], stack: ExitStack, ros2: Any) -> Any:
+    """Hear ``target`` (a topic and what it carries) on ``stack``."""
+    from hbvs.route.heard import HeardMotion
+    from hbvs.sources.ros2_motion import Ros2MotionListener
+
+    topic, kind = target
+    listener = Ros2MotionListener(topic, HeardMotion(kind), discover_s=min(ros2.wait_s, 5.0))
+    stack.callback(listener.close)
+    return listener
+
+
+def listening(args: argparse.Namespace, listener: Any, teacher: Any, drive: Any) -> tuple:
+    """``--listen``'s loop parts: the heard motion as the command, the teacher fed by it, a
+    drive that publishes nothing (the robot's own stops it at the end).
+    """
+    from hbvs.control.listen import ListenDriver
+    from hbvs.robot.listening import ListeningDrive
+
+    motion = listener.motion
+    print(
+        f"listening to {listener.topic} ({motion.kind}): drive the robot; the teaching ends "
+        f"once it stands still for {args.still:g} s, or on Ctrl-C",
+        file=sys.stderr,
+    )
+    return ListenDriver(motion, args.still), HeardTeacher(teacher, motion), ListeningDrive(drive)
+
+
+def check_robot_args(args: argparse.Namespace) -> None:
+    """Usage errors of teaching on a robot, before anything opens."""
+    from hbvs.robot.ros2_topics import is_ros2_spec
+
+    if args.camera is None:
+        args.usage_error("the following arguments are required with --robot: --camera")
+    if args.listen and not is_ros2_spec(args.robot):
+        args.usage_error("--listen hears a ROS 2 robot's driver: --robot ros2[:TOPIC]")
+
+
 def teach_on_robot(args: argparse.Namespace, config: Any) -> int:
-    """Drive the robot by hand (keys in this terminal) and keep the route; its exit status."""
+    """Drive the robot by hand (keys in this terminal), or hear another drive it
+    (``--listen``), and keep the route; its exit status.
+    """
     from hbvs.cli.robot_io import open_robot_safely, open_run_camera
     from hbvs.control.keyboard import HELP, KeyboardDriver
     from hbvs.record.driver import Run, execute
@@ -58,13 +136,14 @@ def teach_on_robot(args: argparse.Namespace, config: Any) -> int:
     from hbvs.sources.keyboard import TerminalKeys
     from hbvs.sources.ros2 import open_ros2_camera, run_camera
 
-    if args.camera is None:
-        args.usage_error("the following arguments are required with --robot: --camera")
+    check_robot_args(args)
     plan = OutputPlan.of(args, [args.config, args.calibration]).check()
     ros2 = ros2_options(args)
+    target = listen_target(args, ros2) if args.listen else None
     timing = replace(LoopTiming.from_config(config.loop, realtime=True), duration_s=args.duration)
     with ExitStack() as stack:
-        keys = stack.enter_context(TerminalKeys())  # no terminal: refused before the robot
+        if not args.listen:  # no terminal: refused before the robot
+            keys = stack.enter_context(TerminalKeys())
         ros2_source = None
         if is_ros2_spec(args.camera):
             ros2_source, camera = open_ros2_camera(args.calibration, args.camera, ros2)
@@ -75,8 +154,11 @@ def teach_on_robot(args: argparse.Namespace, config: Any) -> int:
             claim_run_dir(plan.out, "teach", plan.overwrite, **plan.reads)
         )
         drive, link = open_robot_safely(args, stack, ros2)
+        listener = open_listener(target, stack, ros2) if target is not None else None
         source = open_run_camera(args, stack, ros2, drive, link, ros2_source)
         taught = {"kind": "robot", "robot": args.robot, "camera": str(args.camera)}
+        if listener is not None:
+            taught["listened"] = {"topic": listener.topic, "motion": listener.motion.kind}
         teacher = Teacher(
             run_dir.path,
             camera,
@@ -85,13 +167,17 @@ def teach_on_robot(args: argparse.Namespace, config: Any) -> int:
             timing.period_s,
             taught,
         )
-        driver = KeyboardDriver(keys.read, config.route.teach_speed_m_s, args.turn_rate)
         sensor = LiveFrames(source, camera, 1.0 / timing.period_s)
-        print(HELP, file=sys.stderr)
         frame = teach_frame(lambda: teacher.odometry, None)
         info = RunInfo(config, camera, None, simulated=False, frame=frame)
-        shown = [teacher, *recorders(args)]
-        run = Run(info, sensor, driver, drive, timing, run_dir.path, False, shown)
+        if listener is not None:
+            driver, seer, loop_drive = listening(args, listener, teacher, drive)
+        else:
+            driver = KeyboardDriver(keys.read, config.route.teach_speed_m_s, args.turn_rate)
+            seer, loop_drive = teacher, drive
+            print(HELP, file=sys.stderr)
+        shown = [seer, *recorders(args)]
+        run = Run(info, sensor, driver, loop_drive, timing, run_dir.path, False, shown)
 
         def summarise(result: Any, wall_s: float) -> Any:
             tally = getattr(source, "tally", None)  # a ROS 2 camera counts its frames
@@ -108,6 +194,11 @@ def teach_on_robot(args: argparse.Namespace, config: Any) -> int:
             return replace(summary, state=state)
 
         summary = execute(run, summarise)
+    return report(args, summary, run_dir.path, taught=teacher.route is not None)
+
+
+def report(args: argparse.Namespace, summary: Any, folder: Any, taught: bool) -> int:
+    """Say how the teaching ended (text, or ``--json``); its exit status."""
     if args.json:
         print(json.dumps(summary.as_dict(), indent=2))
     else:
@@ -116,8 +207,8 @@ def teach_on_robot(args: argparse.Namespace, config: Any) -> int:
             f"taught {st['keys']} keys over {st['length_m']:.2f} m in {st['teach_time_s']:.1f} s; "
             f"ended {summary.stop_reason}: {summary.message}"
         )
-        print(f"route folder: {run_dir.path}")
+        print(f"route folder: {folder}")
     check_stopped(summary.robot_stop)
-    if teacher.route is None:
+    if not taught:
         return EXIT_NOT_REACHED  # nothing taught: no route written
     return 0 if summary.converged else EXIT_NOT_REACHED

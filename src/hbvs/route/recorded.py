@@ -96,6 +96,15 @@ class CommandTrack:
         self._now: float | None = None
         self._j = -1
 
+    def extend(self, t_s: np.ndarray, v: np.ndarray, w: np.ndarray) -> None:
+        """Commands given later (a live drive's), at times after the ones held."""
+        t_s, v, w = (np.asarray(a, dtype=float) for a in (t_s, v, w))
+        if t_s.ndim != 1 or v.shape != t_s.shape or w.shape != t_s.shape:
+            raise InputError("commands need one time, v and w each")
+        self.t = np.concatenate([self.t, t_s])
+        self.v = np.concatenate([self.v, v])
+        self.w = np.concatenate([self.w, w])
+
     def covers(self, t: float) -> bool:
         """Whether a command was given at or before ``t``."""
         return bool(t >= self.t[0])

@@ -14,7 +14,7 @@ from hbvs.core.geometry import Pose
 from hbvs.core.imageio import check_image
 from hbvs.core.measurement import Measurement
 from hbvs.route.progress import Phase, RouteProgress, choose_key
-from hbvs.runtime.sensor import warn_if_slow
+from hbvs.runtime.sensor import FramePace, warn_if_slow
 from hbvs.runtime.step import Sight
 from hbvs.vision.params import EstimatorParams
 from hbvs.vision.tracking import make_estimator
@@ -51,15 +51,16 @@ class LiveGrab:
         self.loop_hz = loop_hz
         self.frames = 0
         self._said_slow = False
+        self.pace = FramePace()
 
     def __call__(self, t: float) -> Frame:
         """The latest frame at loop time ``t`` (s), with its age (s)."""
-        _, image = self.source.read()
+        _, image = self.pace.read(self.source)
         image = check_image(image, "camera frame")
         self.camera.check_image_size(image.shape[1], image.shape[0], "camera frame")
         self.frames += 1
         if not self._said_slow:
-            self._said_slow = warn_if_slow(self.source, self.loop_hz)
+            self._said_slow = warn_if_slow(self.source, self.loop_hz, self.pace)
         received = getattr(self.source, "arrived_s", None)
         age = time.monotonic() - received if received else 0.0
         return Frame(t, image, None, age)

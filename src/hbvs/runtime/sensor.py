@@ -4,8 +4,13 @@ estimator built on the target image.
 
 from __future__ import annotations
 
+import statistics
 import time
 import warnings
+from collections import deque
+from collections.abc import Callable
+
+import numpy as np
 
 from hbvs.core.errors import HbvsWarning
 from hbvs.core.imageio import check_image
@@ -16,19 +21,70 @@ from hbvs.sources.frame_tally import SLOW_FRACTION, slow_camera_message
 from hbvs.vision.estimator import Estimate, Estimator
 
 
-def warn_if_slow(source: object, loop_hz: float) -> bool:
+class FramePace:
+    """How long the loop works between its frames: what it could run at if frames never kept
+    it waiting.
+
+    :meth:`read` times each read of the source; the time from one read's return to the next
+    read's call is the loop's own (estimating, commanding, sleeping until its tick). A camera
+    is only slower than the loop when it is slower than both the configured rate and this:
+    a loop that overruns its period (a busy machine) meets a camera that keeps pace with it,
+    and a camera driven in lockstep (a frame after each command) cannot publish faster.
+
+    Parameters
+    ----------
+    window : int, optional
+        The number of recent reads the median is over.
+    clock : callable, optional
+        The time in seconds (``time.monotonic``).
+    """
+
+    def __init__(self, window: int = 20, clock: Callable[[], float] = time.monotonic) -> None:
+        self._own: deque[float] = deque(maxlen=window)
+        self._returned: float | None = None
+        self._clock = clock
+
+    def read(self, source: Source) -> tuple[float, np.ndarray]:
+        """``source.read()``, timed."""
+        called = self._clock()
+        if self._returned is not None:
+            self.add(called - self._returned)
+        try:
+            return source.read()
+        finally:
+            self._returned = self._clock()
+
+    def add(self, own_s: float) -> None:
+        """Count one interval of the loop's own time between reads, seconds."""
+        self._own.append(max(own_s, 0.0))
+
+    def own_hz(self) -> float | None:
+        """The rate the loop's own time allows (Hz): the median over the window; ``None``
+        before three intervals or when they took no time.
+        """
+        if len(self._own) < 3:
+            return None
+        median = statistics.median(self._own)
+        return 1.0 / median if median > 0 else None
+
+
+def warn_if_slow(source: object, loop_hz: float, pace: FramePace | None = None) -> bool:
     """Warn (:class:`~hbvs.core.errors.HbvsWarning`) if ``source`` publishes slower than the loop.
 
     Only a source that counts its frames (a ROS 2 camera's ``tally``) can tell; the warning
     names the rate and what to do (:func:`~hbvs.sources.frame_tally.slow_camera_message`) when
-    it is under :data:`~hbvs.sources.frame_tally.SLOW_FRACTION` of ``loop_hz`` (Hz). Returns
-    whether it warned, so that callers say it once.
+    it is under :data:`~hbvs.sources.frame_tally.SLOW_FRACTION` of ``loop_hz`` (Hz) and, given
+    the loop's ``pace``, of the rate its own time between frames allows (a loop slower than
+    configured is not kept waiting by the camera). Returns whether it warned, so that callers
+    say it once.
     """
     tally = getattr(source, "tally", None)
     if tally is None:
         return False
     rate = tally.rate_hz(time.monotonic())
-    if rate is None or rate >= SLOW_FRACTION * loop_hz:
+    own = pace.own_hz() if pace is not None else None
+    could = loop_hz if own is None else min(loop_hz, own)
+    if rate is None or rate >= SLOW_FRACTION * could:
         return False
     warnings.warn(slow_camera_message(tally.topic, rate, loop_hz), HbvsWarning, 3)
     return True
@@ -56,6 +112,7 @@ class CameraSensor:
         self.last_estimate: Estimate | None = None
         self.frames = 0
         self._said_slow = False
+        self.pace = FramePace()
 
     def sense(self, t: float) -> Sight:
         """Read a frame and estimate; source errors (and unusable frames: ``None``, a wrong
@@ -63,7 +120,7 @@ class CameraSensor:
         :class:`~hbvs.core.errors.InputError`.
         """
         t0 = time.perf_counter()
-        _, image = self.source.read()
+        _, image = self.pace.read(self.source)
         received = getattr(self.source, "arrived_s", None)  # live cameras only
         image = check_image(image, "camera frame")
         # a frame of another size than the calibration's can never be used: the run ends now
@@ -85,7 +142,7 @@ class CameraSensor:
     def _check_rate(self) -> None:
         """Warn once when the camera publishes slower than the loop runs."""
         if not self._said_slow and self.loop_hz is not None:
-            self._said_slow = warn_if_slow(self.source, self.loop_hz)
+            self._said_slow = warn_if_slow(self.source, self.loop_hz, self.pace)
 
     def camera_frames(self) -> dict | None:
         """The frames the source counted: published, received and lost (a ROS 2 camera), or
