@@ -87,3 +87,16 @@ def test_the_live_frames_are_counted_checked_and_a_slow_camera_said_once():
     other = LiveGrab(TalliedSource(frame, 9.0), Camera.from_fov(16, 8, 60.0), loop_hz=10.0)
     with pytest.raises(InputError, match="camera frame"):
         other(0.0)  # a frame of another size than the calibration: the run ends
+
+
+def test_homing_registers_to_the_last_key_s_home_view_and_following_to_its_own():
+    progress = RouteProgress()
+    registrar = Counting({4: 60, "home": 80})
+    sensor = RouteSensor(
+        lambda t: Frame(t), registrar, range(5), progress, [0, 1, 2, 3, 4], home="home"
+    )
+    progress.phase, progress.ahead = Phase.FOLLOW, 4
+    assert sensor.sense(0.0).measurement.inliers == 60  # the last key's tracking view
+    progress.phase = Phase.HOME
+    assert sensor.sense(0.1).measurement.inliers == 80 and progress.measured == 4
+    assert registrar.calls == [4, "home"]

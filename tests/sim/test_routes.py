@@ -135,3 +135,23 @@ def test_image_fidelity_teach_and_repeat_of_an_l(tmp_path):
     with pytest.warns(HbvsWarning, match="key 3 left out"):
         s = repeat(config, tmp_path / "route", tmp_path / "run2", figures=False)
     assert s["reached_target"]
+
+
+@pytest.mark.slow
+def test_the_loop_homes_at_its_last_key_on_features_not_on_tracked_corners(tmp_path):
+    """The loop's last key, in the arena's corner, sees the front wall, the right wall and the
+    floor. Seed 1 ended 4.1 mm and 0.14 deg from it while its estimate said 0.2 mm: the
+    tracking front end's corners on the floor pulled the wall's homography. Homing on the last
+    key's features matched in every frame, it ends within 1 mm and 0.1 deg."""
+    from hbvs.route.folder import read_route
+    from hbvs.route.home_view import home_view
+    from hbvs.route.sensor import ImageRegistrar
+    from hbvs.vision.estimator import Estimator
+
+    config = _config(fidelity="image", shape="loop", random_seed=1)
+    assert teach(config, tmp_path / "route", figures=False).converged
+    route = read_route(tmp_path / "route")
+    assert isinstance(home_view(route, ImageRegistrar(route.camera, config.vision)), Estimator)
+    s = repeat(config, tmp_path / "route", tmp_path / "run", figures=False)
+    assert s["reached_target"]
+    assert s["final_error"]["position_m"] < 0.001 and s["final_error"]["heading_deg"] < 0.1

@@ -206,6 +206,7 @@ def repeat_on_robot(
     from hbvs.route.follow import make_follower
     from hbvs.route.frame import repeat_frame
     from hbvs.route.geometry import relative_pose
+    from hbvs.route.home_view import home_view
     from hbvs.route.progress import RouteProgress
     from hbvs.route.sensor import LiveGrab, RouteSensor
     from hbvs.runtime.loop import LoopTiming
@@ -242,7 +243,8 @@ def repeat_on_robot(
         source = open_run_camera(args, stack, ros2, drive, link, ros2_source)
         grab = LiveGrab(source, camera, 1.0 / timing.period_s)
         s_keys = [k.s_m for k in route.keys]
-        sensor = RouteSensor(grab, registrar, views, progress, s_keys)
+        home = home_view(route, registrar, config.route.follow.home_frontend)
+        sensor = RouteSensor(grab, registrar, views, progress, s_keys, home)
         info = RunInfo(config, camera, None, simulated=False, frame=repeat_frame(route.path, None))
         run = Run(info, sensor, follower, drive, timing, run_dir.path, False, observers)
 

@@ -90,6 +90,11 @@ class FollowParams(Params):
     homing_distance_m: float = Field(
         0.12, gt=0, le=10, description="hand over to the homing controller this far from the end"
     )
+    home_frontend: Literal["features", "tracking"] = Field(
+        "features",
+        description="the homing registers the last key by features matched in every frame "
+        "(precise where it sees several surfaces; SIFT's time a frame) or by tracked corners",
+    )
     gate_m: float = Field(
         0.015, gt=0, le=10, description="a registration this far from the odometry's is refused"
     )

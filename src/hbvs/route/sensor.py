@@ -133,6 +133,9 @@ class RouteSensor:
     s_keys : sequence of float
         Each key's place along the route, metres (to choose among keys that look alike,
         :func:`~hbvs.route.follow.choose_key`).
+    home : optional
+        The last key's view while homing (:func:`~hbvs.route.home_view.home_view`); ``None``:
+        its view in ``views``.
     """
 
     def __init__(
@@ -142,6 +145,7 @@ class RouteSensor:
         views: Sequence[Any],
         progress: RouteProgress,
         s_keys: Sequence[float],
+        home: Any = None,
     ) -> None:
         if len(views) != len(s_keys):
             raise ValueError("one view per key")
@@ -150,6 +154,7 @@ class RouteSensor:
         self.views = list(views)
         self.progress = progress
         self.s_keys = list(s_keys)
+        self.home = home
         self.registrations = 0
         #: A registration with this many inliers (and half the matches) ends a search.
         self.sure_inliers = 40
@@ -175,7 +180,10 @@ class RouteSensor:
                 measurement = Measurement.invalid(t, "no key of the route matches")
         else:
             progress.measured = progress.ahead
-            measurement = self.registrar.register(self.views[progress.ahead], frame)
+            view = self.views[progress.ahead]
+            if progress.phase is Phase.HOME and self.home is not None:
+                view = self.home
+            measurement = self.registrar.register(view, frame)
             self.registrations += 1
         if frame.age_s > 0:  # a live frame's age adds to the command's latency
             measurement = measurement.with_latency(measurement.latency_s + frame.age_s)

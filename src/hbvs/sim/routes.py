@@ -30,6 +30,7 @@ from hbvs.route.folder import Route, read_route
 from hbvs.route.follow import make_follower
 from hbvs.route.frame import repeat_frame, teach_frame
 from hbvs.route.geometry import compose, relative_pose, track
+from hbvs.route.home_view import home_view
 from hbvs.route.progress import RouteProgress
 from hbvs.route.sensor import Frame, Registrar, RouteSensor
 from hbvs.route.shapes import shape_path
@@ -265,7 +266,9 @@ def repeat(
     s_keys = [k.s_m for k in route.keys]
     physics = route_physics(config, world)
     grab = grabber(config, world, rng, physics)
-    sensor = RouteSensor(grab, registrar, views, progress_state, s_keys)
+    frontend = config.route.follow.home_frontend
+    home = home_view(route, registrar, frontend) if method == "hbvs" else None
+    sensor = RouteSensor(grab, registrar, views, progress_state, s_keys, home)
     kidnap = Kidnap.from_faults(config.faults)
     drive = build_drive(config, world, physics, [kidnap] if kidnap else [])
     watch = RouteWatch(route.path_truth)
