@@ -42,7 +42,8 @@ def add_parser(sub: Any) -> None:
         "and the configuration; hbvs repeat follows it. Three ways: in simulation (default), "
         "drive one of the shipped shapes in the arena (four textured walls and a floor), its "
         "log holding the true pose (x_m, z_m, phi_deg, arena frame); on a robot (--robot, "
-        "--camera), driven by hand from this terminal; from a recording (--from), a ROS 2 bag "
+        "--camera), driven by hand from this terminal, or on a ROS 2 robot by its teleop "
+        "while hbvs listens (--listen); from a recording (--from), a ROS 2 bag "
         "or a folder of frames. Exit status 0: taught; 3: the drive ended early.",
     )
     tc.add_argument(
@@ -68,7 +69,8 @@ def add_parser(sub: Any) -> None:
         "on a robot",
         "drive a robot by hand from this terminal (keys: w forward, x back, a/d "
         "forward left/right, j/l turn on the spot, s stop, +/- faster/slower, q done) while "
-        "the camera's frames become the route's keys; the robot is stopped however it ends",
+        "the camera's frames become the route's keys; the robot is stopped however it ends; "
+        "with --listen, a ROS 2 teleop drives instead and hbvs hears it",
     )
     robot_options(robot, required=False)
     robot.add_argument("--camera", help="device index, file, URL, pipeline, epuck, ros2[:TOPIC]")
