@@ -49,3 +49,19 @@ def test_capture_target_refuses_a_blank_view(tmp_path, capsys, world):
         == 0
     )
     assert cv2.imread(str(tmp_path / "t.png")).shape == (480, 640, 3)
+
+
+def test_a_still_image_is_its_own_target_without_skip_0(tmp_path, capsys, world):
+    """A photo as the camera: one frame, then it ends; its frame is saved, and it says so."""
+    _, renderer = world
+    still = tmp_path / "photo.png"
+    cv2.imwrite(str(still), renderer.render(Pose(0.0, 0.0, 0.0)))
+    out = tmp_path / "target.png"
+    assert main(["capture-target", "--camera", str(still), "--out", str(out)]) == 0
+    assert "the source ended after 1 frame(s)" in capsys.readouterr().out
+    assert np.array_equal(cv2.imread(str(out)), cv2.imread(str(still)))
+    empty = tmp_path / "frames"
+    empty.mkdir()
+    assert main(["capture-target", "--camera", str(empty), "--out", str(tmp_path / "e.png")]) == 1
+    capsys.readouterr()
+    assert not (tmp_path / "e.png").exists()

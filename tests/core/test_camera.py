@@ -30,3 +30,8 @@ def test_bad_matrices_are_rejected(K):
 def test_bad_distortion_is_rejected():
     with pytest.raises(GeometryError, match="distortion"):
         Camera(640, 480, np.eye(3), np.zeros(3))
+    K = np.array([[500.0, 0, 320], [0, 500, 240], [0, 0, 1]])
+    with pytest.raises(GeometryError, match="not those of a lens"):
+        Camera(640, 480, K, np.array([1.0e308, 0, 0, 0, 0]))
+    wide = Camera(640, 480, K, np.array([-0.3, 0.1, 0, 0, 0, 2.0, 30.0, -45.0]))  # rational model
+    assert wide.has_distortion

@@ -306,8 +306,8 @@ def test_hbvs_repeats_a_route_in_real_time_over_best_effort_large_data(ros_pytho
 
 
 #: A teleop driving the shipped L in the arena (0.5 m, a quarter turn left on 0.2 m, 0.4 m) at
-#: 5 cm/s: seconds, v (m/s), w (rad/s) of each Twist it holds.
-TELEOP_L = "10:0.05:0,6.283:0.05:0.25,8:0.05:0"
+#: 10 cm/s: seconds, v (m/s), w (rad/s) of each Twist it holds.
+TELEOP_L = "5:0.1:0,3.1416:0.1:0.5,4:0.1:0"
 ARENA_L_START = "0,-0.7,0"
 
 

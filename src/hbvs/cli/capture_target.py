@@ -20,7 +20,10 @@ def add_parser(sub: Any) -> None:
     )
     ct.add_argument("--min-features", type=positive(int, most=100_000), default=200)
     ct.add_argument(
-        "--skip", type=non_negative(int, most=1000), default=5, help="frames to let settle"
+        "--skip",
+        type=non_negative(int, most=1000),
+        default=5,
+        help="frames to let settle (default 5; a still image or a short video gives its last)",
     )
     ct.add_argument("--overwrite", action="store_true", help=FILE_OVERWRITE_HELP)
     ct.set_defaults(func=run)
@@ -45,12 +48,20 @@ def run(args: argparse.Namespace) -> int:
         overwrite=args.overwrite,
     )
     source = open_live_camera(args.camera, fresh=False)
+    image, frames = None, 0
     try:
-        for _ in range(args.skip):  # let auto exposure settle
-            source.read()
-        _, image = source.read()
+        for _ in range(args.skip + 1):  # the first --skip let auto exposure settle
+            try:
+                _, image = source.read()
+            except InputError:
+                if image is None:
+                    raise
+                break  # a still image or a short video: its last frame is the target
+            frames += 1
     finally:
         source.close()
+    assert image is not None
+    ended = f"; the source ended after {frames} frame(s)" if frames < args.skip + 1 else ""
     n = len(detect(image, FeatureParams()))
     if n < args.min_features:
         raise InputError(
@@ -63,5 +74,5 @@ def run(args: argparse.Namespace) -> int:
         written = False
     if not written:
         raise InputError(f"cannot write {args.out}")
-    print(f"target saved: {args.out} ({image.shape[1]}x{image.shape[0]}, {n} features)")
+    print(f"target saved: {args.out} ({image.shape[1]}x{image.shape[0]}, {n} features{ended})")
     return 0

@@ -21,6 +21,11 @@ from hbvs.cli.teach import common_options, common_overrides, refuse_world_off_si
 from hbvs.config.sections import LoopConfig
 from hbvs.sim.route_faults import ROUTE_FAULTS
 
+#: A repeat on a robot gets this long beyond its route for the homing at the last key, seconds:
+#: the homing matches features in every frame, at the rate the machine allows (on two busy
+#: cores, 640x480 frames, about 2 Hz).
+HOMING_ALLOWANCE_S = 60.0
+
 
 def add_parser(sub: Any) -> None:
     """Register ``repeat`` and its options."""
@@ -79,7 +84,8 @@ def add_parser(sub: Any) -> None:
         "--duration",
         type=model_number(LoopConfig, "duration_s"),
         metavar="SECONDS",
-        help="time limit (default: twice the teaching and 30 s)",
+        help="time limit (default: twice the teaching and 30 s, at least [loop] duration_s, "
+        "and a minute for the homing at the last key)",
     )
     ros2_camera_options(robot)
     rp.set_defaults(func=run, usage_error=rp.error)
@@ -220,7 +226,9 @@ def repeat_on_robot(
     plan = OutputPlan.of(args, [config_file, calibration], [route_dir]).check()
     ros2 = ros2_options(args)
     timing = LoopTiming.from_config(config.loop, realtime=True)
-    seconds = args.duration or max(timing.duration_s, 2.0 * route.teach_time_s + 30.0)
+    seconds = args.duration or (
+        max(timing.duration_s, 2.0 * route.teach_time_s + 30.0) + HOMING_ALLOWANCE_S
+    )
     timing = replace(timing, duration_s=seconds)
     with ExitStack() as stack:
         ros2_source = None

@@ -17,6 +17,8 @@ from hbvs.core.geometry import intrinsic_matrix
 #: The longest focal length a camera may have, in units of its larger image side (a field of
 #: view of 0.06 deg): a calibration beyond it is a mistake, and its estimates are nonsense.
 MAX_FOCAL_RATIO = 1000.0
+#: Larger distortion coefficients are no lens's (calibrations of wide lenses reach tens).
+MAX_DISTORTION = 1e4
 
 
 @dataclass(frozen=True)
@@ -50,6 +52,11 @@ class Camera:
         if dist.size not in (4, 5, 8, 12, 14) or not np.all(np.isfinite(dist)):
             raise GeometryError(
                 f"distortion must hold 4, 5, 8, 12 or 14 finite coefficients, got {dist.size}"
+            )
+        if np.max(np.abs(dist), initial=0.0) > MAX_DISTORTION:
+            raise GeometryError(
+                f"distortion coefficients up to {np.max(np.abs(dist)):.3g} are not those of a "
+                f"lens (at most {MAX_DISTORTION:g} in size): check the calibration"
             )
         if self.width <= 0 or self.height <= 0:
             raise GeometryError(f"image size must be positive, got {self.width}x{self.height}")
