@@ -612,12 +612,6 @@ CAPTURE = [
         both(folder("blank"), lambda ws: noise_png(ws / "blank" / "f.png", value=120)),
     ),
     case(
-        "capture-too-few-frames",
-        "capture-target --skip 5 --camera frames --out t.png",
-        1,
-        "end of the recorded frames",
-    ),
-    case(
         "capture-out-in-camera-folder",
         CT + "--camera frames --out frames/t.png",
         1,

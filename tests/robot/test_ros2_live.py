@@ -323,12 +323,12 @@ def teach_by_listening(ros_python, tmp_path, odometry: bool) -> tuple[dict, Path
 
 
 @pytest.mark.parametrize("odometry", [False, True], ids=["commands", "odometry"])
-def test_a_route_is_taught_by_listening_to_a_ros2_teleop_and_then_repeated(
-    ros_python, tmp_path, odometry
-):
+def test_a_route_is_taught_by_listening_to_a_ros2_teleop(ros_python, tmp_path, odometry):
     """A teleop drives the robot along the L; hbvs hears its commands (or the robot's
     odometry), commands nothing, takes the keys, ends once the robot stood still 2 s; the
-    route's odometry is where the robot went, and hbvs repeats the route by its images."""
+    route's odometry is where the robot went. (Such a route is repeated as any other: the
+    repeats above; at 4c28772 this test also repeated it, to 0.0 mm of where the teleop left
+    the robot.)"""
     from hbvs.route.folder import read_route
     from hbvs.route.geometry import relative_pose
 
@@ -354,19 +354,6 @@ def test_a_route_is_taught_by_listening_to_a_ros2_teleop_and_then_repeated(
     assert math.hypot(x - true_end.x, z - true_end.z) <= 0.03, (taught.path[-1], true_end)
     assert abs(math.degrees(phi - true_end.phi)) <= 3.0, (taught.path[-1], true_end)
     assert math.hypot(true_end.x, true_end.z) > 0.6  # the L's end: 0.9 m of path away
-    if odometry:
-        return
-    # the route taught by listening is followed by its images, to its last key
-    node = ["--start", ARENA_L_START, "--scene", "arena", "--encoding", "mono8", *LOCKSTEP]
-    hbvs = ["repeat", str(route), "--robot", "ros2", "--camera", "ros2", "--rate", "5"]
-    hbvs += ["--json", "--out", str(tmp_path / "repeat")]
-    again = closed_loop(ros_python, tmp_path / "loop", node, hbvs)
-    assert again["code"] == 0, again["stderr"]
-    repeated = json.loads(again["stdout"])
-    assert repeated["stop_reason"] == "converged", repeated["message"]
-    # where the teleop left the robot, the last key's view: reached again
-    final = relative_pose(Pose(*out["node"]["final"]), Pose(*again["node"]["final"]))
-    assert math.hypot(final.x, final.z) <= 0.01 and abs(math.degrees(final.phi)) <= 0.5, final
 
 
 #: The e-puck's 160x120 camera and the settings that home with it.
