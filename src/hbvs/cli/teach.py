@@ -28,6 +28,8 @@ from hbvs.config.model import SimConfig
 from hbvs.config.route import RouteConfig
 from hbvs.config.sections import LoopConfig
 
+#: ``--still``'s default: standing this long after moving ends a teaching by listening, seconds.
+STILL_S = 5.0
 #: The shipped route shapes (``[route] shape``).
 SHAPES = ("straight", "l", "s", "loop", "eight")
 
@@ -107,7 +109,7 @@ def add_parser(sub: Any) -> None:
         type=positive(float, most=600),
         metavar="SECONDS",
         help="with --listen: the teaching ends once the robot has stood still this long after "
-        "moving (default 5)",
+        f"moving (default {STILL_S:g})",
     )
     ros2_camera_options(robot)
     recording_options(tc)
@@ -266,4 +268,4 @@ def check_teach_options(args: argparse.Namespace) -> None:
     elif args.robot is None:
         args.usage_error("--listen teaches on a ROS 2 robot: --robot ros2 --camera ros2")
     elif args.still is None:
-        args.still = 5.0
+        args.still = STILL_S

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
+from collections.abc import Callable
 from contextlib import ExitStack
 from dataclasses import replace
 from typing import Any
@@ -47,12 +49,12 @@ class HeardTeacher:
     was heard are left out (where the robot is is not known yet).
     """
 
-    def __init__(self, teacher: Any, motion: Any, clock: Any = None) -> None:
-        import time
-
+    def __init__(
+        self, teacher: Any, motion: Any, clock: Callable[[], float] = time.monotonic
+    ) -> None:
         self.teacher = teacher
         self.motion = motion
-        self.clock = clock or time.monotonic
+        self.clock = clock
 
     def start(self, run: Any) -> None:
         """The run begins."""

@@ -56,6 +56,11 @@ def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def quaternion_yaw(w: float, x: float, y: float, z: float) -> float:
+    """The yaw (rotation about ``z``, counter-clockwise, radians) of a unit quaternion."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
 def rotation(phi: float) -> np.ndarray:
     """Rotation ``R(phi)`` from world (target-camera) to current-camera axes, report (3.2).
 

@@ -61,20 +61,34 @@ def _qos(reliable: bool, depth: int) -> Any:
     )
 
 
+def topic_publishers(
+    node: Any, topic: str, wait_s: float, ignore: tuple[str, ...] = ()
+) -> list[Any]:
+    """The topic's publishers (those of nodes named in ``ignore`` left out), the first seen
+    within ``wait_s``; empty when none is seen.
+    """
+    end = time.monotonic() + wait_s
+    while True:
+        pubs = [p for p in node.get_publishers_info_by_topic(topic) if p.node_name not in ignore]
+        if pubs or time.monotonic() >= end:
+            return pubs
+        time.sleep(0.05)
+
+
+def all_reliable(publishers: list[Any]) -> bool:
+    """Whether there are publishers and all publish reliable."""
+    from rclpy.qos import ReliabilityPolicy
+
+    return bool(publishers) and all(
+        p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in publishers
+    )
+
+
 def publishers_all_reliable(node: Any, topic: str, wait_s: float) -> bool:
     """Whether the topic's publishers (the first seen within ``wait_s``) are all reliable;
     ``False`` when none is seen.
     """
-    from rclpy.qos import ReliabilityPolicy
-
-    end = time.monotonic() + wait_s
-    while True:
-        pubs = node.get_publishers_info_by_topic(topic)
-        if pubs:
-            return all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in pubs)
-        if time.monotonic() >= end:
-            return False
-        time.sleep(0.05)
+    return all_reliable(topic_publishers(node, topic, wait_s))
 
 
 class Ros2Drive(Stopping):

@@ -20,9 +20,8 @@ import threading
 
 import numpy as np
 
-from hbvs.core.geometry import Pose
-from hbvs.route.geometry import relative_pose
-from hbvs.route.recorded import CommandTrack, ros_to_route
+from hbvs.core.geometry import Pose, wrap_angle
+from hbvs.route.recorded import CommandTrack, from_origin, ros_to_route
 
 #: Kinds of motion a listener hears.
 KINDS = ("commands", "odometry")
@@ -49,8 +48,8 @@ class HeardMotion:
         self._lock = threading.Lock()
         self._commands: list[tuple[float, float, float]] = []  # arrived, not yet integrated
         self._track: CommandTrack | None = None
-        self._last_command: tuple[float, float, float] | None = None
-        self._latest: tuple[float, float, float, float, float, float] | None = None
+        self._last: tuple[float, float, float] | None = None  # time, v, w of the last message
+        self._odometry: tuple[float, float, float] | None = None  # x, y, yaw (raw) of the last
         self._yaw_unwrapped = 0.0
         self._origin: Pose | None = None
         self.heard = 0
@@ -64,7 +63,6 @@ class HeardMotion:
             return  # not a command any robot carries out
         with self._lock:
             self._commands.append((t, v, w))
-            self._last_command = (t, v, w)
             self._heard(t, v, w)
 
     def odometry(self, t: float, x: float, y: float, yaw: float, v: float, w: float) -> None:
@@ -74,16 +72,16 @@ class HeardMotion:
         if not all(math.isfinite(a) for a in (x, y, yaw, v, w)):
             return
         with self._lock:
-            if self._latest is not None:
-                step = (yaw - self._latest[3] + math.pi) % (2 * math.pi) - math.pi
-                self._yaw_unwrapped += step
-            else:
+            if self._odometry is None:
                 self._yaw_unwrapped = yaw
-            self._latest = (t, x, y, yaw, v, w)
+            else:
+                self._yaw_unwrapped += float(wrap_angle(yaw - self._odometry[2]))
+            self._odometry = (x, y, yaw)
             self._heard(t, v, w)
 
     def _heard(self, t: float, v: float, w: float) -> None:
         self.heard += 1
+        self._last = (t, v, w)
         if abs(v) >= STILL_V or abs(w) >= STILL_W:
             self.moved_s, self._stopped_s = t, None
         elif self.moved_s is not None and self._stopped_s is None:
@@ -92,14 +90,10 @@ class HeardMotion:
     def moving(self, now: float) -> tuple[float, float]:
         """The motion heard last (m/s, rad/s): zero once it is older than ``hold_s``."""
         with self._lock:
-            if self.kind == "commands":
-                last = self._last_command
-                if last is None or now - last[0] > self.hold_s:
-                    return 0.0, 0.0
-                return float(last[1]), float(last[2])
-            if self._latest is None or now - self._latest[0] > self.hold_s:
-                return 0.0, 0.0
-            return self._latest[4], self._latest[5]
+            last = self._last
+        if last is None or now - last[0] > self.hold_s:
+            return 0.0, 0.0
+        return last[1], last[2]
 
     def still_for(self, now: float) -> float | None:
         """Seconds the robot has stood still since it last moved (``0`` while it moves;
@@ -121,14 +115,13 @@ class HeardMotion:
         """
         with self._lock:
             if self.kind == "odometry":
-                if self._latest is None:
+                if self._odometry is None:
                     return None
-                _, x, y, _, _, _ = self._latest
+                x, y, _ = self._odometry
                 here = ros_to_route(x, y, self._yaw_unwrapped)
                 if self._origin is None:
                     self._origin = here
-                rel = relative_pose(self._origin, here)
-                return Pose(rel.x, rel.z, here.phi - self._origin.phi)
+                return from_origin(self._origin, here)
             arrived, self._commands = self._commands, []
             if arrived:
                 t, v, w = (np.array(c, dtype=float) for c in zip(*arrived, strict=True))

@@ -31,6 +31,15 @@ def ros_to_route(x: float, y: float, yaw: float) -> Pose:
     return Pose(-y, x, yaw)
 
 
+def from_origin(origin: Pose, here: Pose) -> Pose:
+    """``here`` in the frame of ``origin`` (both in one frame), the heading difference left
+    unwrapped (a route's path keeps turns of more than half a circle).
+    """
+    dx, dz = here.x - origin.x, here.z - origin.z
+    c, s = math.cos(origin.phi), math.sin(origin.phi)
+    return Pose(c * dx + s * dz, -s * dx + c * dz, here.phi - origin.phi)
+
+
 class PoseTrack:
     """Odometry poses interpolated at any time within their span.
 
@@ -63,10 +72,7 @@ class PoseTrack:
         here = ros_to_route(x, y, yaw)
         if self.origin is None:
             self.origin = here
-        o = self.origin
-        dx, dz = here.x - o.x, here.z - o.z
-        c, s = math.cos(o.phi), math.sin(o.phi)
-        return Pose(c * dx + s * dz, -s * dx + c * dz, here.phi - o.phi)
+        return from_origin(self.origin, here)
 
 
 class CommandTrack:

@@ -82,10 +82,11 @@ def warn_if_slow(source: object, loop_hz: float, pace: FramePace | None = None) 
     if tally is None:
         return False
     rate = tally.rate_hz(time.monotonic())
-    own = pace.own_hz() if pace is not None else None
-    could = loop_hz if own is None else min(loop_hz, own)
-    if rate is None or rate >= SLOW_FRACTION * could:
+    if rate is None or rate >= SLOW_FRACTION * loop_hz:
         return False
+    own = pace.own_hz() if pace is not None else None  # only for a camera below the rate
+    if own is not None and rate >= SLOW_FRACTION * own:
+        return False  # the loop itself is that slow: the camera keeps pace with it
     warnings.warn(slow_camera_message(tally.topic, rate, loop_hz), HbvsWarning, 3)
     return True
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from hbvs.config.world import WorldConfig
 from hbvs.core.camera import Camera
-from hbvs.core.geometry import Pose, wrap_angle
+from hbvs.core.geometry import Pose, quaternion_yaw, wrap_angle
 from hbvs.core.lifetime import Stopping
 from hbvs.robot.diffdrive import DiffDrive
 from hbvs.sim.gl import load_mujoco, open_renderer
@@ -109,7 +109,7 @@ class Physics:
         """The camera's true pose ``(x, z, phi)`` in the target frame."""
         q = self.data.qpos[self._qpos : self._qpos + 7]
         w, x, y, z = q[3:7]
-        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        yaw = quaternion_yaw(w, x, y, z)
         X = q[0] + self.forward_m * math.cos(yaw)
         Y = q[1] + self.forward_m * math.sin(yaw)
         return Pose(float(-Y), float(X), float(wrap_angle(yaw)))

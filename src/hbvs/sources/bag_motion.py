@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from hbvs.core.errors import InputError
+from hbvs.core.geometry import quaternion_yaw
 from hbvs.sources import bag_msgs as msgs
 
 ODOMETRY = "nav_msgs/msg/Odometry"
@@ -52,11 +53,6 @@ class BagMotion:
     topic: str
     t_ns: np.ndarray
     values: np.ndarray
-
-
-def _yaw(q: Any) -> float:
-    """The yaw of a quaternion (rotation about ``z``), radians."""
-    return float(np.arctan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z)))
 
 
 def _choose(reader: Any, types: tuple[str, ...], topic: str | None, what: str) -> Any | None:
@@ -122,7 +118,9 @@ def read_motion(
             times.append(msgs.stamp_ns(msg) or log_ns)
             if conn is odom:
                 pose = msg.pose.pose
-                values.append((pose.position.x, pose.position.y, _yaw(pose.orientation)))
+                q = pose.orientation
+                yaw = quaternion_yaw(q.w, q.x, q.y, q.z)
+                values.append((pose.position.x, pose.position.y, yaw))
             else:
                 twist = msg.twist if c.msgtype == TWIST_STAMPED else msg
                 values.append((twist.linear.x, twist.angular.z, 0.0))

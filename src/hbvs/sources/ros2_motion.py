@@ -14,22 +14,17 @@ reader, which is what is asked for otherwise); odometry best effort.
 
 from __future__ import annotations
 
-import math
 import threading
 import time
 import warnings
 from typing import Any, Protocol
 
 from hbvs.core.errors import HbvsWarning
-from hbvs.robot.ros2 import TWIST_STAMPED, _qos, _rclpy
+from hbvs.core.geometry import quaternion_yaw
+from hbvs.robot.ros2 import TWIST_STAMPED, _qos, _rclpy, all_reliable, topic_publishers
 
 #: This process's node that publishes the stop at the end: its publisher is not the teleop.
 OWN_NODES = ("hbvs_drive",)
-
-
-def yaw_of(q: Any) -> float:
-    """The yaw (rad) of a quaternion message about ``z`` (REP 103: counter-clockwise)."""
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
 class MotionSink(Protocol):
@@ -71,7 +66,7 @@ class Ros2MotionListener:
         self.node = rclpy.create_node("hbvs_listen")
         self._executor = SingleThreadedExecutor()
         self._executor.add_node(self.node)
-        publishers = self._publishers(discover_s)
+        publishers = topic_publishers(self.node, topic, discover_s, OWN_NODES)
         if not publishers:
             who = "robot's driver" if kind == "odometry" else "teleop"
             warnings.warn(
@@ -86,31 +81,14 @@ class Ros2MotionListener:
             self.node.create_subscription(Odometry, topic, self._on_odometry, _qos(False, 10))
         else:
             from geometry_msgs.msg import Twist, TwistStamped
-            from rclpy.qos import ReliabilityPolicy
 
-            pubs = publishers
-            stamped = any(p.topic_type == TWIST_STAMPED for p in pubs)
-            self._stamped = stamped
-            reliable = bool(pubs) and all(
-                p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in pubs
-            )
-            kind_type = TwistStamped if stamped else Twist
-            self.node.create_subscription(kind_type, topic, self._on_command, _qos(reliable, 10))
+            self._stamped = any(p.topic_type == TWIST_STAMPED for p in publishers)
+            kind_type = TwistStamped if self._stamped else Twist
+            qos = _qos(all_reliable(publishers), 10)
+            self.node.create_subscription(kind_type, topic, self._on_command, qos)
         self._running = True
         self._thread = threading.Thread(target=self._spin, name="listen", daemon=True)
         self._thread.start()
-
-    def _publishers(self, wait_s: float) -> list[Any]:
-        end = time.monotonic() + wait_s
-        while True:
-            pubs = [
-                p
-                for p in self.node.get_publishers_info_by_topic(self.topic)
-                if p.node_name not in OWN_NODES
-            ]
-            if pubs or time.monotonic() >= end:
-                return pubs
-            time.sleep(0.05)
 
     def _spin(self) -> None:
         while self._running:
@@ -125,11 +103,12 @@ class Ros2MotionListener:
 
     def _on_odometry(self, msg: Any) -> None:
         p, t = msg.pose.pose, msg.twist.twist
+        q = p.orientation
         self.motion.odometry(
             time.monotonic(),
             float(p.position.x),
             float(p.position.y),
-            yaw_of(p.orientation),
+            quaternion_yaw(q.w, q.x, q.y, q.z),
             float(t.linear.x),
             float(t.angular.z),
         )
