@@ -1,7 +1,14 @@
-"""Shared fixtures: the conventions page's check camera, the real data, a rendered world."""
+"""Shared fixtures: the conventions page's check camera, the real data, a rendered world.
+
+The suite runs with Ctrl-C as a terminal has it. A shell starts a background job (``cmd &``
+without job control) with SIGINT ignored, and that is inherited: hbvs then leaves SIGINT alone
+on purpose (as under ``nohup``), and the tests that press Ctrl-C on it would test nothing. So
+an ignored SIGINT is given back its default, here and so in every process the tests start.
+"""
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import cv2
@@ -15,6 +22,9 @@ from hbvs.sim.build import build_camera, build_scene
 from hbvs.sim.render import Renderer, SensorEffects
 
 from .support import ALPHA, DATA
+
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture
