@@ -35,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
     if not folder.exists():
         raise InputError(f"{folder} does not exist: give a run folder (it holds log.csv)")
     if not folder.is_dir():
-        raise InputError(f"{folder} is a file: give the run folder that holds log.csv")
+        raise InputError(f"{folder} is not a folder: give the run folder that holds log.csv")
     if not (folder / "log.csv").is_file():
         raise InputError(f"no log.csv in {folder}: is it a run folder?")
     inputs = [folder / "log.csv", folder / "config.toml"]
