@@ -12,7 +12,8 @@ from ..support import one_line_error
 def test_plot_of_a_file_or_an_empty_folder_says_what_to_give(tmp_path, capsys):
     (tmp_path / "log.csv").write_text("t_s\n0\n")
     assert main(["plot", str(tmp_path / "log.csv")]) == 1
-    assert "log.csv is not a folder: give the run folder that holds log.csv" in one_line_error(capsys)
+    said = one_line_error(capsys)
+    assert "log.csv is not a folder: give the run folder that holds log.csv" in said
     (tmp_path / "empty").mkdir()
     assert main(["plot", str(tmp_path / "empty")]) == 1
     assert "no log.csv in" in one_line_error(capsys)
