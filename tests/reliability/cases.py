@@ -598,6 +598,13 @@ CAPTURE = [
         "names no camera",
     ),
     case(
+        "capture-camera-damaged-photo",
+        CT + "--camera photo.png --out t.png",
+        1,
+        "no frame could be decoded from 'photo.png'",
+        lambda ws: write(ws / "photo.png", b"\x89PNG\r\n\x1a\n" + bytes(range(256)) * 8),
+    ),
+    case(
         "capture-camera-empty-folder",
         CT + "--camera empty --out t.png",
         1,

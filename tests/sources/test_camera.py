@@ -96,6 +96,25 @@ def test_a_pipe_nobody_writes_to_gives_up_in_time(tmp_path):
         assert exc.errno == errno.ENXIO
 
 
+def test_a_file_opencv_cannot_decode_says_so_and_a_still_image_ends_after_one(tmp_path):
+    """A damaged photo as the camera is named as undecodable, not as a camera that stopped;
+    a good one gives its frame and then says how many it gave.
+    """
+    damaged = tmp_path / "photo.png"
+    damaged.write_bytes(np.random.default_rng(3).integers(0, 256, 5000, np.uint8).tobytes())
+    source = VideoCaptureSource(str(damaged))
+    with pytest.raises(InputError, match=r"no frame could be decoded from .*photo\.png"):
+        source.read()
+    source.close()
+    good = tmp_path / "good.png"
+    cv2.imwrite(str(good), np.full((48, 64, 3), 128, np.uint8))
+    source = VideoCaptureSource(str(good))
+    assert source.read()[1].shape == (48, 64, 3)
+    with pytest.raises(InputError, match=r"stopped delivering frames after 1$"):
+        source.read()
+    source.close()
+
+
 def test_empty_camera_specs_are_refused(tmp_path):
     for spec in ("", "  ", "a\0b"):
         with pytest.raises(InputError, match="names no camera"):

@@ -112,13 +112,31 @@ class VideoCaptureSource(Closing):
         if height:
             self.cap.set(cv2.CAP_PROP_FRAME_HEIGHT, height)
         self._t0 = time.monotonic()
+        self._frames = 0
 
     def read(self) -> tuple[float, np.ndarray]:
-        """The next frame; raises :class:`InputError` when the camera stops delivering."""
+        """The next frame; raises :class:`InputError` when the camera stops delivering, or
+        gives no frame at all (a file OpenCV opens but cannot decode says so).
+        """
         ok, frame = self.cap.read()
         if not ok or frame is None:
-            raise InputError(f"the camera {self.spec!r} stopped delivering frames")
+            raise InputError(self._why_no_frame())
+        self._frames += 1
         return time.monotonic() - self._t0, frame
+
+    def _why_no_frame(self) -> str:
+        """The one line for a read that gave nothing, by what the spec is and how far it got."""
+        if self._frames:
+            return f"the camera {self.spec!r} stopped delivering frames after {self._frames}"
+        if Path(self.spec).is_file():
+            return (
+                f"no frame could be decoded from {self.spec!r}: it is not an image or video "
+                "OpenCV reads (a damaged, empty or cut-short file?)"
+            )
+        return (
+            f"the camera {self.spec!r} opened but gave no frame: is another program using it, "
+            "or is its stream empty?"
+        )
 
     def close(self) -> None:
         """Release the capture."""
