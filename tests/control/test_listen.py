@@ -51,6 +51,7 @@ def test_a_listening_drive_publishes_nothing_and_stops_through_the_robot_s_drive
     assert drive.apply(0.3, -1.0, 0.1) == (0.3, -1.0)  # logged as heard
     assert drive.limit(float("nan"), 0.0) == (0.0, 0.0)
     assert robot.applied == []  # the teleop drives, not hbvs
+    assert drive.commands is False  # so the loop's watchdog never stops the teleop's robot
     with drive:
         pass
     assert robot.stops == 1

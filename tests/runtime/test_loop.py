@@ -238,6 +238,40 @@ def test_a_real_time_loop_on_a_manual_clock_keeps_its_slots_without_sleeping():
     assert res.watchdog_stops == 0
 
 
+class StallingSensor(ScriptedSensor):
+    """Its third reading stalls 3 s of the clock (a hung camera), and waits for the watchdog's
+    thread (checking every 25 ms of real time) to have fired, or half a second."""
+
+    def __init__(self, clock, drive):
+        super().__init__()
+        self.clock, self.drive = clock, drive
+
+    def measure(self, t):
+        import time
+
+        if self.k == 2:
+            self.clock.advance(3.0)
+            until = time.monotonic() + 0.5
+            while self.drive.stops == 0 and time.monotonic() < until:
+                time.sleep(0.01)
+        return super().measure(t)
+
+
+@pytest.mark.parametrize("listening", [False, True])
+def test_the_watchdog_stops_a_stalled_loop_s_robot_unless_another_driver_moves_it(listening):
+    """A loop that stalls is stopped by its watchdog mid-run; a drive that commands nothing
+    (hbvs listening to a teleop) is not, since no command of hbvs's goes stale. Both end
+    stopped."""
+    from hbvs.runtime.clock import ManualClock
+
+    clock, drive = ManualClock(100.0), FakeDrive()
+    drive.commands = not listening
+    timing = LoopTiming(0.5, 0, 4.0, 1, realtime=True, watchdog_s=0.1)
+    res = run_loop(StallingSensor(clock, drive), ConstantController(), drive, timing, (), clock)
+    assert res.watchdog_stops == (0 if listening else 1)
+    assert drive.stops == (1 if listening else 2)  # the run's end stops it either way
+
+
 def test_a_slow_loop_ends_at_its_duration_not_a_period_later():
     """A loop at 0.1 Hz with 2 s to run: one step, then its command is held until 2 s, not
     10 s (the next slot), and the run's end is its last step's time."""

@@ -4,7 +4,8 @@
 listening (``hbvs teach --listen``): :meth:`ListeningDrive.apply` publishes nothing and returns
 the motion heard (the loop's command, see :class:`~hbvs.control.listen.ListenDriver`), so the
 log and bags hold what the robot did; stopping goes to the real drive, which publishes one zero
-command when the teaching ends, however it ends.
+command when the teaching ends, however it ends. It says it commands nothing (``commands``), so
+the loop's watchdog does not stop the robot under its teleop when hbvs's own loop stalls.
 """
 
 from __future__ import annotations
@@ -24,6 +25,10 @@ class ListeningDrive(Stopping):
     drive : Stopping
         The robot's own drive (a :class:`~hbvs.robot.ros2.Ros2Drive`): its limits, its stop.
     """
+
+    #: hbvs publishes no motion: the watchdog leaves the teleop's robot alone (see the loop's
+    #: :class:`~hbvs.runtime.loop.Drive`).
+    commands = False
 
     def __init__(self, drive: Any) -> None:
         self.drive = drive

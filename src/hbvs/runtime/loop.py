@@ -35,7 +35,13 @@ from hbvs.runtime.watchdog import Watchdog
 
 
 class Drive(Protocol):
-    """Anything that moves a robot: the simulator's unicycle, an e-puck, a dry run."""
+    """Anything that moves a robot: the simulator's unicycle, an e-puck, a dry run.
+
+    A drive may say it carries nothing out with a ``commands`` attribute that is ``False``
+    (another driver moves the robot while hbvs listens, as
+    :class:`~hbvs.robot.listening.ListeningDrive`): the watchdog then never stops the robot
+    under that driver, since no command of hbvs's can go stale; the run's end still stops it.
+    """
 
     def limit(self, v: float, w: float) -> tuple[float, float]:
         """The command the robot can carry out."""
@@ -386,8 +392,8 @@ def _step(s: _State, run: _Loop) -> RunResult | None:
         now = run.clock.now()
         end_s = run.t0 + timing.duration_s + 1e-3
         wait = max(0.0, min(run.t0 + s.k * dt, end_s) - now)
-        if due == (0.0, 0.0):
-            run.dog.disarm()  # standing still: nothing to watch
+        if due == (0.0, 0.0) or not getattr(run.drive, "commands", True):
+            run.dog.disarm()  # standing still, or another driver's motion: nothing to watch
         else:
             run.dog.kick(grace_s=wait)
         run.clock.sleep(wait)
