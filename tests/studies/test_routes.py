@@ -11,7 +11,7 @@ import pytest
 from hbvs.cli import main
 from hbvs.config import resolve_config
 from hbvs.core.errors import ConfigError
-from hbvs.studies.routes import ROUTE_FAULTS, parse_names, run_study, without_keys
+from hbvs.studies.routes import ROUTE_FAULTS, parse_names, plan, run_study, without_keys
 
 from ..support import one_line_error
 
@@ -44,6 +44,20 @@ def test_a_small_study_writes_a_row_per_repeat_a_summary_and_figures(tmp_path):
     assert (tmp_path / "route_straight.png").stat().st_size > 10_000
     route = json.loads((tmp_path / "routes" / "straight-s0-missing1" / "route.json").read_text())
     assert len(route["deleted_keys"]) == 1
+
+
+def test_held_out_seeds_start_where_asked(tmp_path):
+    """``--first-seed 5 --seeds 2``: routes of seeds 5 and 6 (each its own noise), and each
+    repeat named by its route's seed."""
+    teach, repeats = plan({"route": {}}, tmp_path, ["l", "s"], 2, ["none"], ["hbvs"], 5)
+    assert [(t.config["route"]["shape"], t.config["random_seed"]) for t in teach] == [
+        ("l", 5),
+        ("l", 6),
+        ("s", 5),
+        ("s", 6),
+    ]
+    assert [t.folder for t in teach][:2] == [str(tmp_path / "routes" / f"l-s{k}") for k in (5, 6)]
+    assert [r.seed for r in repeats()] == [5, 6, 5, 6]
 
 
 def test_keys_are_deleted_from_the_middle_of_a_copy(tmp_path):

@@ -8,7 +8,14 @@ import argparse
 import json
 from typing import Any
 
-from hbvs.cli.args import OVERWRITE_HELP, path_arg, positive, world_options, world_overrides
+from hbvs.cli.args import (
+    OVERWRITE_HELP,
+    non_negative,
+    path_arg,
+    positive,
+    world_options,
+    world_overrides,
+)
 
 
 def add_parser(sub: Any) -> None:
@@ -28,6 +35,13 @@ def add_parser(sub: Any) -> None:
     )
     rt.add_argument("--shapes", default="all", help="comma-separated shapes, or all (default)")
     rt.add_argument("--seeds", type=positive(int, 1000), default=1, help="routes per shape")
+    rt.add_argument(
+        "--first-seed",
+        type=non_negative(int, most=1_000_000),
+        default=0,
+        metavar="N",
+        help="the first route's seed (default 0): --first-seed 5 --seeds 5 is seeds 5 to 9",
+    )
     rt.add_argument("--faults", default="none", help="comma-separated faults, or all")
     rt.add_argument("--methods", default=",".join(METHODS), help="comma-separated methods")
     rt.add_argument("--fidelity", choices=["points", "image"], default="image")
@@ -68,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
             workers=args.workers,
             scheduler=args.scheduler,
             figures=not args.no_figures,
+            first_seed=args.first_seed,
         )
     if args.json:
         print(json.dumps(summary, indent=2))

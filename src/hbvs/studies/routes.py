@@ -157,13 +157,15 @@ def plan(
     seeds: int,
     faults: Sequence[str],
     methods: Sequence[str],
+    first_seed: int = 0,
 ) -> tuple[list[TeachTask], Callable[[], list[RepeatTask]]]:
     """The teaching tasks, and a function that gives the repeat tasks once they are done
-    (routes with deleted keys are copies of the taught ones).
+    (routes with deleted keys are copies of the taught ones). The routes of each shape are
+    seeds ``first_seed`` to ``first_seed + seeds - 1``.
     """
     teach_tasks = []
     for shape in shapes:
-        for seed in range(seeds):
+        for seed in range(first_seed, first_seed + seeds):
             config = deep_merge(base, {"route": {"shape": shape}, "random_seed": seed})
             teach_tasks.append(TeachTask(config, str(out / "routes" / f"{shape}-s{seed}")))
 
@@ -257,13 +259,15 @@ def run_study(
     workers: int | None = None,
     scheduler: str | None = None,
     figures: bool = True,
+    first_seed: int = 0,
 ) -> dict[str, Any]:
     """Teach, then repeat; write ``runs.csv``, ``summary.json`` and the figures; returns the
-    summary.
+    summary. Each shape gets ``seeds`` routes, seeds ``first_seed`` on (a held-out set: seeds
+    no setting was tuned on).
     """
     from hbvs.studies.sweep_run import execute
 
-    teach_tasks, repeats = plan(base, out, shapes, seeds, faults, methods)
+    teach_tasks, repeats = plan(base, out, shapes, seeds, faults, methods, first_seed)
     taught = execute(teach_tasks, workers, scheduler, fn=run_teach)
     failed = [t["folder"] for t in taught if not t["converged"]]
     rows = execute(repeats(), workers, scheduler, fn=run_repeat)
@@ -272,6 +276,7 @@ def run_study(
         "study": {
             "shapes": list(shapes),
             "seeds": seeds,
+            "first_seed": first_seed,
             "faults": list(faults),
             "methods": list(methods),
             "fidelity": base.get("fidelity", "image"),
@@ -284,7 +289,7 @@ def run_study(
         from hbvs.studies.routes_figures import route_figures
 
         arena = SimConfig.model_validate(base).route.arena
-        route_figures(out, rows, arena)
+        route_figures(out, rows, arena, seed=first_seed)
     return summary
 
 
