@@ -11,10 +11,9 @@ import numpy as np
 
 from hbvs.core.camera import Camera
 from hbvs.core.geometry import Pose
-from hbvs.core.imageio import check_image
 from hbvs.core.measurement import Measurement
 from hbvs.route.progress import Phase, RouteProgress, choose_key
-from hbvs.runtime.sensor import FramePace, warn_if_slow
+from hbvs.runtime.sensor import FrameReader
 from hbvs.runtime.step import Sight
 from hbvs.vision.params import EstimatorParams
 from hbvs.vision.tracking import make_estimator
@@ -33,7 +32,8 @@ class Frame:
 
 
 class LiveGrab:
-    """Frames from a live camera for a route's loop (repeating, teaching), counted and checked.
+    """Frames from a live camera for a route's loop (repeating, teaching), counted and checked
+    (:class:`~hbvs.runtime.sensor.FrameReader`).
 
     Parameters
     ----------
@@ -46,22 +46,16 @@ class LiveGrab:
     """
 
     def __init__(self, source: Any, camera: Camera, loop_hz: float) -> None:
-        self.source = source
-        self.camera = camera
-        self.loop_hz = loop_hz
-        self.frames = 0
-        self._said_slow = False
-        self.pace = FramePace()
+        self.reader = FrameReader(source, camera, loop_hz)
+
+    @property
+    def frames(self) -> int:
+        """Frames read so far."""
+        return self.reader.frames
 
     def __call__(self, t: float) -> Frame:
         """The latest frame at loop time ``t`` (s), with its age (s)."""
-        _, image = self.pace.read(self.source)
-        image = check_image(image, "camera frame")
-        self.camera.check_image_size(image.shape[1], image.shape[0], "camera frame")
-        self.frames += 1
-        if not self._said_slow:
-            self._said_slow = warn_if_slow(self.source, self.loop_hz, self.pace)
-        received = getattr(self.source, "arrived_s", None)
+        image, received = self.reader.read()
         age = time.monotonic() - received if received else 0.0
         return Frame(t, image, None, age)
 

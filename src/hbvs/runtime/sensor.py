@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from hbvs.core.camera import Camera
 from hbvs.core.errors import HbvsWarning
 from hbvs.core.imageio import check_image
 from hbvs.core.measurement import Measurement
@@ -91,6 +92,50 @@ def warn_if_slow(source: object, loop_hz: float, pace: FramePace | None = None) 
     return True
 
 
+class FrameReader:
+    """Frames from a source, checked and counted: what every loop on a camera reads through.
+
+    Each :meth:`read` is timed by :class:`FramePace`; the frame is checked
+    (:func:`~hbvs.core.imageio.check_image`) and, given the calibration, its size (a frame of
+    another size can never be used: the run ends at once, as camera lost, rather than holding
+    every frame and searching); a source that counts its frames (a ROS 2 camera) and publishes
+    slower than ``loop_hz`` is said once (:func:`warn_if_slow`).
+
+    Parameters
+    ----------
+    source : Source
+        Where images come from (a :class:`~hbvs.sources.camera.LatestFrame` for a live camera).
+    camera : Camera or None
+        The calibration whose image size each frame must have (``None``: not checked).
+    loop_hz : float or None
+        The rate of a real-time loop (``None``: no rate to compare the camera's with); may be
+        set after construction.
+    """
+
+    def __init__(self, source: Source, camera: Camera | None, loop_hz: float | None) -> None:
+        self.source = source
+        self.camera = camera
+        self.loop_hz = loop_hz
+        self.frames = 0
+        self.pace = FramePace()
+        self._said_slow = False
+
+    def read(self) -> tuple[np.ndarray, float | None]:
+        """The next frame, checked, and when it arrived (``time.monotonic`` seconds; a live
+        camera's, else ``None``); source errors and unusable frames raise
+        :class:`~hbvs.core.errors.InputError`.
+        """
+        _, image = self.pace.read(self.source)
+        received = getattr(self.source, "arrived_s", None)  # live cameras only
+        image = check_image(image, "camera frame")
+        if self.camera is not None:
+            self.camera.check_image_size(image.shape[1], image.shape[0], "camera frame")
+        self.frames += 1
+        if not self._said_slow and self.loop_hz is not None:
+            self._said_slow = warn_if_slow(self.source, self.loop_hz, self.pace)
+        return image, received
+
+
 class CameraSensor:
     """A source and the estimator: the loop's sensor on real images.
 
@@ -99,7 +144,8 @@ class CameraSensor:
     source : Source
         Where images come from (a :class:`~hbvs.sources.camera.LatestFrame` for a live camera).
     estimator : Estimator
-        The front end, built on the target image.
+        The front end, built on the target image; a frame of another size than its camera's
+        ends the run (:class:`FrameReader`).
     loop_hz : float, optional
         The rate of a real-time loop: a source that counts its frames (a ROS 2 camera) and
         publishes under :data:`~hbvs.sources.frame_tally.SLOW_FRACTION` of it gets one
@@ -107,43 +153,44 @@ class CameraSensor:
     """
 
     def __init__(self, source: Source, estimator: Estimator, loop_hz: float | None = None) -> None:
-        self.source = source
+        self.reader = FrameReader(source, getattr(estimator, "camera", None), loop_hz)
         self.estimator = estimator
-        self.loop_hz = loop_hz
         self.last_estimate: Estimate | None = None
-        self.frames = 0
-        self._said_slow = False
-        self.pace = FramePace()
+
+    @property
+    def source(self) -> Source:
+        """Where the images come from."""
+        return self.reader.source
+
+    @property
+    def frames(self) -> int:
+        """Frames read so far."""
+        return self.reader.frames
+
+    @property
+    def loop_hz(self) -> float | None:
+        """The real-time loop's rate the camera's is compared with (Hz), if any."""
+        return self.reader.loop_hz
+
+    @loop_hz.setter
+    def loop_hz(self, hz: float | None) -> None:
+        self.reader.loop_hz = hz
 
     def sense(self, t: float) -> Sight:
         """Read a frame and estimate; source errors (and unusable frames: ``None``, a wrong
-        shape or dtype, see :func:`~hbvs.core.imageio.check_image`) propagate to the loop as
+        shape, dtype or size, see :class:`FrameReader`) propagate to the loop as
         :class:`~hbvs.core.errors.InputError`.
         """
         t0 = time.perf_counter()
-        _, image = self.pace.read(self.source)
-        received = getattr(self.source, "arrived_s", None)  # live cameras only
-        image = check_image(image, "camera frame")
-        # a frame of another size than the calibration's can never be used: the run ends now
-        # (as camera lost, a fault) rather than holding every frame and searching
-        camera = getattr(self.estimator, "camera", None)
-        if camera is not None:
-            camera.check_image_size(image.shape[1], image.shape[0], "camera frame")
+        image, received = self.reader.read()
         waited = time.perf_counter() - t0
-        self.frames += 1
         estimate = self.last_estimate = self.estimator.estimate(image, t)
         m = estimate.measurement.with_timings(capture=waited)
         # a live frame's age now: how long it waited for us, and the estimate's own time (a
         # recorded frame is as old as the replay wants: none)
         if received:
             m = m.with_latency(time.monotonic() - received)
-        self._check_rate()
         return Sight(m, image, estimate)
-
-    def _check_rate(self) -> None:
-        """Warn once when the camera publishes slower than the loop runs."""
-        if not self._said_slow and self.loop_hz is not None:
-            self._said_slow = warn_if_slow(self.source, self.loop_hz, self.pace)
 
     def camera_frames(self) -> dict | None:
         """The frames the source counted: published, received and lost (a ROS 2 camera), or
