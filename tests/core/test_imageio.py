@@ -81,6 +81,17 @@ def test_what_is_not_an_image_is_one_input_error(tmp_path, data, words):
         read_image(path)
 
 
+def test_a_device_or_a_pipe_is_not_an_image_file(tmp_path):
+    """/dev/zero has no size and no end; a pipe may have no writer: refused, never read."""
+    import os
+
+    fifo = tmp_path / "cam.png"
+    os.mkfifo(fifo)
+    for path in ("/dev/zero", fifo):
+        with pytest.raises(InputError, match="expected an image file, got a device or a pipe"):
+            read_image(path)
+
+
 def test_a_truncated_image_is_one_input_error(tmp_path):
     path = tmp_path / "cut.png"
     cv2.imwrite(str(path), np.random.default_rng(0).integers(0, 255, (64, 64), np.uint8))

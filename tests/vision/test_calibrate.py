@@ -46,7 +46,7 @@ def test_too_few_views_and_mixed_sizes(real_data, tmp_path):
         calibrate(views[:2], (9, 6), 0.025)
     small = tmp_path / "small.png"
     cv2.imwrite(str(small), np.zeros((240, 320), np.uint8))
-    with pytest.raises(InputError, match="320x240"):
+    with pytest.raises(InputError, match="320x240, the first view 640x480: a calibration holds"):
         calibrate([views[0], small], (9, 6), 0.025)
 
 

@@ -101,6 +101,8 @@ def read_image(path: Path, grey: bool = False) -> np.ndarray:
         raise InputError(f"image not found: {path}")
     if path.is_dir():
         raise InputError(f"expected an image file, got a folder: {path}")
+    if not path.is_file():  # a device, a pipe, a socket: no size to check, maybe no end
+        raise InputError(f"expected an image file, got a device or a pipe: {path}")
     try:
         size = path.stat().st_size
     except OSError as exc:

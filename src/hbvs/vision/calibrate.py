@@ -121,7 +121,11 @@ def _find_views(
         if size is None:
             size = this
         elif this != size:
-            raise InputError(f"{path} is {this[0]}x{this[1]}, the first view {size[0]}x{size[1]}")
+            raise InputError(
+                f"{path} is {this[0]}x{this[1]}, the first view {size[0]}x{size[1]}: a "
+                "calibration holds for one image size; give views taken at the size hbvs "
+                "will run at"
+            )
         corners = find_board(grey, pattern)
         if corners is None:
             not_found.append(str(path))
