@@ -26,6 +26,21 @@ def test_file_then_overrides(tmp_path):
     assert c.loop.rate_hz == 5 and c.loop.delay_samples == 0 and c.controller.seed.k13 == 3
 
 
+def test_a_mistake_in_the_file_is_named_though_a_flag_replaces_the_value(tmp_path, capsys):
+    """``fidelity = "quantum"`` in the file and ``--fidelity model`` on the command line: the
+    file would fail without the flag, so it is refused now (exit 1, the file named)."""
+    from hbvs.cli import main
+
+    f = tmp_path / "c.toml"
+    f.write_text('fidelity = "quantum"\n')
+    with pytest.raises(ConfigError, match=r"fidelity: .*'quantum'.* in .*c\.toml"):
+        resolve_config(f, {"fidelity": "model"})
+    out = tmp_path / "run"
+    argv = ["simulate", "--config", str(f), "--fidelity", "model", "--out", str(out)]
+    assert main(argv) == 1
+    assert "c.toml" in capsys.readouterr().err and not out.exists()
+
+
 def test_dump_round_trips(tmp_path):
     c = resolve_config(overrides={"start": {"x_m": -0.1, "z_m": -0.6, "phi_deg": -12}})
     f = tmp_path / "c.toml"

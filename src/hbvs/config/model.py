@@ -81,18 +81,27 @@ def _check_tables(data: dict[str, Any], over: dict[str, Any], prefix: str, path:
 def resolve_config(path: Path | None = None, overrides: dict[str, Any] | None = None) -> SimConfig:
     """Defaults, then the TOML file at ``path``, then ``overrides``; validated.
 
+    The file is validated on its own first, so that a mistake in it is named even where an
+    override (a command-line flag) replaces the value: the file would fail without the flag.
+
     Raises
     ------
     ConfigError
-        The file is missing or malformed, or a value is unknown or out of range.
+        The file is missing or malformed, or a value (of the file, or of the overrides) is
+        unknown or out of range.
     """
     data: dict[str, Any] = read_toml(path) if path is not None else {}
     _check_tables(data, overrides or {}, "", path)
-    data = deep_merge(data, overrides or {})
+    if path is not None and overrides:
+        _validate(data, f" in {path}")
+    return _validate(deep_merge(data, overrides or {}), f" in {path}" if path is not None else "")
+
+
+def _validate(data: dict[str, Any], source: str) -> SimConfig:
+    """``data`` as a configuration; a :class:`ConfigError` naming ``source`` if it is not one."""
     try:
         return SimConfig.model_validate(data)
     except ValidationError as exc:
-        source = f" in {path}" if path is not None else ""
         raise ConfigError(format_validation_error(exc) + source) from None
 
 
