@@ -24,6 +24,16 @@ def one_line_error(capsys) -> str:
     return lines[0]
 
 
+def hbvs_warnings(recorded) -> list:
+    """The :class:`~hbvs.core.errors.HbvsWarning` s among warnings ``pytest.warns`` recorded:
+    it records every warning of the process in its block, and a ResourceWarning of an earlier
+    test's garbage, or one from another thread, may land there.
+    """
+    from hbvs.core.errors import HbvsWarning
+
+    return [w for w in recorded if issubclass(w.category, HbvsWarning)]
+
+
 def log_without_timings(path) -> list[list[str]]:
     """A run log's rows without the ``ms_*`` timing columns (which vary run to run)."""
     import csv

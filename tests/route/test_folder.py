@@ -24,6 +24,8 @@ from hbvs.route.folder import (
     write_route,
 )
 
+from ..support import hbvs_warnings
+
 CAMERA = Camera.from_fov(64, 48, 60.0)
 
 
@@ -120,8 +122,9 @@ def test_a_missing_or_wrong_sized_key_image_is_left_out_with_a_warning(tmp_path)
     _route(tmp_path)
     (tmp_path / key_image_name(1)).unlink()
     cv2.imwrite(str(tmp_path / key_image_name(2)), np.zeros((10, 10), np.uint8))
-    with pytest.warns(HbvsWarning) as caught:
+    with pytest.warns(HbvsWarning) as recorded:
         route = read_route(tmp_path)
+    caught = hbvs_warnings(recorded)
     assert [k.index for k in route.keys] == [0]
     assert len(caught) == 2 and "key 1 left out" in str(caught[0].message)
     assert "10x10, the route's camera 64x48" in route.skipped[1]

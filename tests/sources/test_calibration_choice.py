@@ -16,10 +16,11 @@ from hbvs.core.errors import HbvsWarning, InputError
 from hbvs.robot.ros2_topics import Ros2Options
 from hbvs.sources import bag_msgs as msgs
 from hbvs.sources import ros2 as sources_ros2
-from hbvs.sources.bag import BAG_REMEDY, BagSource, bag_camera
+from hbvs.sources.bag import BAG_REMEDY, bag_camera
 from hbvs.sources.ros2 import LIVE_REMEDY, choose_calibration, run_camera
 
 from ..bags import CAMERA, frames, image_bag, image_msg, info_msg, write_bag
+from ..support import hbvs_warnings
 
 OTHER = Camera.from_fov(64, 48, 40.0)
 SPEC = "ros2:/cam/image_raw"  # camera_info beside it: /cam/camera_info, as in the bags
@@ -59,8 +60,9 @@ def test_the_rules_of_the_choice():
         assert choose_calibration(OTHER, "f.yaml", False, None, "/ci", "R") is OTHER
         assert choose_calibration(OTHER, "f.yaml", True, None, "/ci", "R") is OTHER
         assert choose_calibration(None, None, True, CAMERA, "/ci", "R") is CAMERA
-    with pytest.warns(HbvsWarning) as caught:
+    with pytest.warns(HbvsWarning) as recorded:
         assert choose_calibration(OTHER, "f.yaml", True, CAMERA, "/ci", "R") is OTHER
+    caught = hbvs_warnings(recorded)
     assert len(caught) == 1
     assert str(caught[0].message).startswith(
         "the calibration f.yaml differs from camera_info on /ci"
@@ -83,14 +85,16 @@ def test_the_rules_of_the_choice():
         assert choose_calibration(OTHER, "f.yaml", True, bad, "/ci", "R") is OTHER
 
 
-def test_live_cameras_and_bags_share_the_choice_and_its_messages(tmp_path, monkeypatch):
+def test_live_cameras_and_bags_share_the_choice_and_its_messages(tmp_path, monkeypatch, open_bag):
     other = save_camera(OTHER, tmp_path / "other.yaml")
-    bag = BagSource(image_bag(tmp_path / "bag", frames(2)))
+    bag = open_bag(image_bag(tmp_path / "bag", frames(2)))
     _live(monkeypatch, True, CAMERA)
-    with pytest.warns(HbvsWarning) as live:
+    with pytest.warns(HbvsWarning) as recorded:
         live_camera = run_camera(other, SPEC)
-    with pytest.warns(HbvsWarning) as from_bag:
+    live = hbvs_warnings(recorded)
+    with pytest.warns(HbvsWarning) as recorded:
         bag_cam = bag_camera(other, bag)
+    from_bag = hbvs_warnings(recorded)
     assert len(live) == len(from_bag) == 1
     assert np.array_equal(live_camera.K, bag_cam.K) and np.allclose(bag_cam.K, OTHER.K)
     live_text = str(live[0].message)
@@ -103,7 +107,7 @@ def test_live_cameras_and_bags_share_the_choice_and_its_messages(tmp_path, monke
     with pytest.raises(InputError) as live_error:
         run_camera(None, SPEC)
     with pytest.raises(InputError) as bag_error:
-        bag_camera(None, BagSource(_uncalibrated_bag(tmp_path / "uncal")))
+        bag_camera(None, open_bag(_uncalibrated_bag(tmp_path / "uncal")))
     assert "not calibrated" in str(live_error.value)
     assert str(bag_error.value) == str(live_error.value).replace("/cam/camera_info", IN_BAG)
 
@@ -111,7 +115,7 @@ def test_live_cameras_and_bags_share_the_choice_and_its_messages(tmp_path, monke
     with pytest.raises(InputError) as live_error:
         run_camera(None, SPEC, Ros2Options(wait_s=4.0))
     with pytest.raises(InputError) as bag_error:
-        bag_camera(None, BagSource(image_bag(tmp_path / "none", frames(2), info=False)))
+        bag_camera(None, open_bag(image_bag(tmp_path / "none", frames(2), info=False)))
     assert str(live_error.value) == (
         f"no camera_info on /cam/camera_info within 4 s and no --calibration: pass {LIVE_REMEDY}"
     )
@@ -120,13 +124,12 @@ def test_live_cameras_and_bags_share_the_choice_and_its_messages(tmp_path, monke
     )
 
 
-def test_a_disagreement_is_one_warning_and_on_the_command_line_one_line(tmp_path, capsys):
+def test_a_disagreement_is_one_warning_and_on_the_command_line_one_line(tmp_path, capsys, open_bag):
     bag_path = image_bag(tmp_path / "bag", frames(2))
     other = save_camera(OTHER, tmp_path / "other.yaml")
     with pytest.warns(HbvsWarning) as recorded:
-        bag_camera(other, BagSource(bag_path))
-    # only hbvs's own: a ResourceWarning of an earlier test's garbage may land in the block
-    caught = [w for w in recorded if issubclass(w.category, HbvsWarning)]
+        bag_camera(other, open_bag(bag_path))
+    caught = hbvs_warnings(recorded)
     assert len(caught) == 1
     cv2.imwrite(str(tmp_path / "target.png"), frames(1)[0])
     args = ["replay", str(bag_path), "--target", str(tmp_path / "target.png")]

@@ -16,7 +16,7 @@ from hbvs.robot.ros2_topics import Ros2Options
 from hbvs.sources import ros2 as sources_ros2
 from hbvs.sources.ros2 import COMPARE_WAIT_S, open_ros2_camera, run_camera
 
-from ..support import one_line_error
+from ..support import hbvs_warnings, one_line_error
 
 CAM = Camera(640, 480, intrinsic_matrix(550.0, 550.0, 319.5, 239.5))
 
@@ -78,8 +78,9 @@ def test_a_file_wins_over_camera_info_and_a_mismatch_is_one_warning(tmp_path, li
     calls, answer, _ = listener
     other = Camera(640, 480, intrinsic_matrix(600.0, 600.0, 319.5, 239.5))
     path = save_camera(other, tmp_path / "cam.yaml")
-    with pytest.warns(HbvsWarning) as caught:
+    with pytest.warns(HbvsWarning) as recorded:
         got = run_camera(path, "ros2", Ros2Options())
+    caught = hbvs_warnings(recorded)
     assert np.array_equal(got.K, other.K)
     assert calls[0][2] == COMPARE_WAIT_S  # a short look only, the file is enough
     assert len(caught) == 1
