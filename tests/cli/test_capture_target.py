@@ -65,3 +65,26 @@ def test_a_still_image_is_its_own_target_without_skip_0(tmp_path, capsys, world)
     assert main(["capture-target", "--camera", str(empty), "--out", str(tmp_path / "e.png")]) == 1
     capsys.readouterr()
     assert not (tmp_path / "e.png").exists()
+
+
+def test_a_damaged_frame_in_a_folder_is_an_error_not_the_end_of_the_recording(
+    tmp_path, capsys, world
+):
+    """Frames f1, a damaged f2, f3: nothing is saved (f1 is not the last frame, f3 is), and the
+    advice is one capture-target can follow (it has no --skip-bad-frames)."""
+    _, renderer = world
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    cv2.imwrite(str(frames / "f1.png"), renderer.render(Pose(0.0, 0.0, 0.0)))
+    (frames / "f2.png").write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(range(256)) * 8)
+    cv2.imwrite(str(frames / "f3.png"), renderer.render(Pose(0.02, 0.0, 0.0)))
+    out = tmp_path / "target.png"
+    assert main(["capture-target", "--camera", str(frames), "--out", str(out)]) == 1
+    said = one_line_error(capsys)
+    assert "recorded frame f2.png is unreadable" in said
+    assert said.endswith("fix the recording, or move that frame out of the folder")
+    assert "--skip-bad-frames" not in said and not out.exists()
+    (frames / "f2.png").unlink()
+    assert main(["capture-target", "--camera", str(frames), "--out", str(out)]) == 0
+    assert "the source ended after 2 frame(s)" in capsys.readouterr().out
+    assert np.array_equal(cv2.imread(str(out)), cv2.imread(str(frames / "f3.png")))

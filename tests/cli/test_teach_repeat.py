@@ -37,6 +37,21 @@ def test_teach_then_repeat_prints_what_was_done(route, tmp_path, capsys):
     assert (out / "log.csv").is_file() and (out / "config.toml").is_file()
 
 
+def test_a_repeat_that_misses_its_last_key_does_not_say_it_repeated_the_route(
+    route, tmp_path, capsys
+):
+    """The blind odometry replay on wheels that move 10% more than they say misses the last
+    key: no "repeated 10 keys in ... x the teaching" (a time ratio of a route not repeated),
+    but what it did, and exit status 3."""
+    capsys.readouterr()
+    args = ["repeat", str(route), "--no-figures", "--method", "odometry", "--fault", "odometry"]
+    assert main([*args, "--out", str(tmp_path / "r")]) == 3
+    text = capsys.readouterr().out
+    assert "repeated" not in text and "x the teaching" not in text
+    assert "followed a route of 10 keys for " in text and "without reaching its last" in text
+    assert "last key NOT reached" in text
+
+
 def test_teach_json_names_the_keys(tmp_path, capsys):
     out = tmp_path / "r"
     args = ["teach", "--shape", "straight", "--fidelity", "points", "--json", "--no-figures"]

@@ -98,7 +98,7 @@ def test_a_pipe_nobody_writes_to_gives_up_in_time(tmp_path):
 
 def test_a_file_opencv_cannot_decode_says_so_and_a_still_image_ends_after_one(tmp_path):
     """A damaged photo as the camera is named as undecodable, not as a camera that stopped;
-    a good one gives its frame and then says how many it gave.
+    a good one gives its frame and then ends, as a recording does, saying how many it gave.
     """
     damaged = tmp_path / "photo.png"
     damaged.write_bytes(np.random.default_rng(3).integers(0, 256, 5000, np.uint8).tobytes())
@@ -110,8 +110,8 @@ def test_a_file_opencv_cannot_decode_says_so_and_a_still_image_ends_after_one(tm
     cv2.imwrite(str(good), np.full((48, 64, 3), 128, np.uint8))
     source = VideoCaptureSource(str(good))
     assert source.read()[1].shape == (48, 64, 3)
-    with pytest.raises(InputError, match=r"stopped delivering frames after 1$"):
-        source.read()
+    with pytest.raises(SourceEnded, match=r"good\.png' ended after 1 frame\(s\)$"):
+        source.read()  # the end of a file is the end of a recording, not a lost camera
     source.close()
 
 

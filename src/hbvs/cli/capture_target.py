@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
     """``hbvs capture-target``: grab a frame, check it has texture enough, save it."""
     import cv2
 
-    from hbvs.core.errors import InputError
+    from hbvs.core.errors import InputError, SourceEnded
     from hbvs.record.outputs import IMAGE_OUT_SUFFIXES, output_file, replace_link
     from hbvs.sources.camera import open_live_camera
     from hbvs.vision.features import FeatureParams, detect
@@ -53,10 +53,10 @@ def run(args: argparse.Namespace) -> int:
         for _ in range(args.skip + 1):  # the first --skip let auto exposure settle
             try:
                 _, image = source.read()
-            except InputError:
+            except SourceEnded:
                 if image is None:
                     raise
-                break  # a still image or a short video: its last frame is the target
+                break  # a still image or a short recording: its last frame is the target
             frames += 1
     finally:
         source.close()

@@ -153,8 +153,19 @@ def run(args: argparse.Namespace) -> int:
         )
         verdict = "last key reached" if d["reached_target"] else "last key NOT reached"
         ratio = st["repeat_over_teach"]
-        pace = f"{ratio:.2f} x the teaching" if ratio is not None else "the teaching's time unknown"
-        print(f"repeated {st['keys']} keys in {summary.end_time_s:.1f} s ({pace}): {track}")
+        if d["reached_target"]:
+            pace = (
+                f"{ratio:.2f} x the teaching"
+                if ratio is not None
+                else "the teaching's time unknown"
+            )
+            print(f"repeated {st['keys']} keys in {summary.end_time_s:.1f} s ({pace}): {track}")
+        else:  # an interrupted or failed repeat did not repeat the route: no time ratio
+            switches = st.get("key_switches", 0)
+            print(
+                f"followed a route of {st['keys']} keys for {summary.end_time_s:.1f} s "
+                f"({switches} key switches) without reaching its last: {track}"
+            )
         print(
             f"ended {summary.stop_reason}: error {fe['position_m'] * 1000:.2f} mm, "
             f"{fe['heading_deg']:.3f} deg: {verdict}"

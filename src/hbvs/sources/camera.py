@@ -18,9 +18,9 @@ from typing import Protocol
 import cv2
 import numpy as np
 
-from hbvs.core.errors import InputError
+from hbvs.core.errors import InputError, SourceEnded
 from hbvs.core.lifetime import Closing
-from hbvs.sources.frames import FolderSource
+from hbvs.sources.frames import FIX_REMEDY, FolderSource
 
 
 class Source(Protocol):
@@ -116,10 +116,13 @@ class VideoCaptureSource(Closing):
 
     def read(self) -> tuple[float, np.ndarray]:
         """The next frame; raises :class:`InputError` when the camera stops delivering, or
-        gives no frame at all (a file OpenCV opens but cannot decode says so).
+        gives no frame at all (a file OpenCV opens but cannot decode says so), and
+        :class:`~hbvs.core.errors.SourceEnded` at the end of a file (a photo, a video).
         """
         ok, frame = self.cap.read()
         if not ok or frame is None:
+            if self._frames and Path(self.spec).is_file():  # a still image, a video file
+                raise SourceEnded(f"the file {self.spec!r} ended after {self._frames} frame(s)")
             raise InputError(self._why_no_frame())
         self._frames += 1
         return time.monotonic() - self._t0, frame
@@ -266,8 +269,8 @@ def open_camera(spec: str, link: object | None = None) -> Source:
 
         return Ros2ImageSource(spec.removeprefix("ros2:") or "/image_raw")
     path = Path(spec)
-    if path.is_dir():
-        return FolderSource(path)
+    if path.is_dir():  # no --skip-bad-frames where a folder is a camera
+        return FolderSource(path, remedy=FIX_REMEDY)
     return VideoCaptureSource(spec)
 
 

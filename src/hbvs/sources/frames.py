@@ -58,6 +58,12 @@ class BadFrame(InputError):
     """A recorded frame is missing or cannot be decoded (a fault of the recording)."""
 
 
+#: What a bad frame's message advises where the command has ``--skip-bad-frames``.
+SKIP_BAD_REMEDY = "fix the recording or add --skip-bad-frames to leave such frames out"
+#: What it advises where it has not (a folder as a live ``--camera``).
+FIX_REMEDY = "fix the recording, or move that frame out of the folder"
+
+
 class FolderSource(Closing):
     """Frames recorded in a folder, in name order, with times from ``timestamps.csv``
     (columns ``file,t_s``, file names inside the folder) when present, else ``index / rate_hz``.
@@ -65,8 +71,9 @@ class FolderSource(Closing):
     After the last frame :meth:`read` raises :class:`~hbvs.core.errors.SourceEnded` (the run
     ends with ``end of frames``). A listed frame that is missing, empty or cannot be decoded is
     a bad frame: with ``skip_bad`` it is left out, and its name added to :attr:`skipped`;
-    without (the default) :meth:`read` raises :class:`BadFrame` naming it. Frames that are
-    missing are found when the folder is opened, before any work starts.
+    without (the default) :meth:`read` raises :class:`BadFrame` naming it, and ``remedy``
+    (what to do; the command's ``--skip-bad-frames`` by default). Frames that are missing are
+    found when the folder is opened, before any work starts.
 
     Raises
     ------
@@ -75,9 +82,16 @@ class FolderSource(Closing):
         listed frame that is not a file.
     """
 
-    def __init__(self, folder: Path, rate_hz: float = 10.0, skip_bad: bool = False) -> None:
+    def __init__(
+        self,
+        folder: Path,
+        rate_hz: float = 10.0,
+        skip_bad: bool = False,
+        remedy: str = SKIP_BAD_REMEDY,
+    ) -> None:
         self.folder = Path(folder)
         self.skip_bad = skip_bad
+        self.remedy = remedy
         self.skipped: list[str] = []
         self.error: str | None = None  # why the recording ended early, without skip_bad
         if not self.folder.is_dir():
@@ -97,10 +111,7 @@ class FolderSource(Closing):
 
     def _bad(self, path: Path, why: str) -> None:
         if not self.skip_bad:
-            self.error = (
-                f"recorded frame {path.name} is {why}: fix the recording or add "
-                "--skip-bad-frames to leave such frames out"
-            )
+            self.error = f"recorded frame {path.name} is {why}: {self.remedy}"
             raise BadFrame(self.error)
         if path.name not in self.skipped:
             self.skipped.append(path.name)
