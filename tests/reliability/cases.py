@@ -582,7 +582,23 @@ SWEEP = [
 CT = "capture-target --skip 0 "
 CAPTURE = [
     case(
-        "capture-camera-missing", CT + "--camera none.mp4 --out t.png", 1, "cannot open the camera"
+        "capture-camera-missing",
+        CT + "--camera none.mp4 --out t.png",
+        1,
+        "no such file or folder: 'none.mp4'",
+    ),
+    case(
+        "capture-camera-empty-file",
+        CT + "--camera empty.mp4 --out t.png",
+        1,
+        "the camera file 'empty.mp4' is empty",
+        lambda ws: write(ws / "empty.mp4", b""),
+    ),
+    case(
+        "capture-camera-no-device",
+        CT + "--camera 7 --out t.png",
+        1,
+        "cannot open the camera '7': check the device index",
     ),
     case(
         "capture-camera-fifo",

@@ -81,10 +81,19 @@ def _open_capture(spec: str, timeout_s: float) -> cv2.VideoCapture:
             "or a stream that does not answer?)"
         )
     if not box or not box[0].isOpened():
-        raise InputError(
-            f"cannot open the camera {spec!r}: check the device index, file, URL or pipeline"
-        )
+        raise InputError(_why_not_open(spec))
     return box[0]
+
+
+def _why_not_open(spec: str) -> str:
+    """The one line for a capture that did not open: a file that is missing or empty says so."""
+    path = Path(spec)
+    looks_like_file = "://" not in spec and "!" not in spec and not spec.isdigit()
+    if looks_like_file and path.is_file() and path.stat().st_size == 0:
+        return f"the camera file {spec!r} is empty: give a photo, a video or a folder of frames"
+    if looks_like_file and not path.exists() and (path.suffix or os.sep in spec):
+        return f"no such file or folder: {spec!r} (give a device index, a file, a URL or a folder)"
+    return f"cannot open the camera {spec!r}: check the device index, file, URL or pipeline"
 
 
 class VideoCaptureSource(Closing):
