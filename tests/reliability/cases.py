@@ -595,6 +595,12 @@ CAPTURE = [
         lambda ws: write(ws / "empty.mp4", b""),
     ),
     case(
+        "capture-min-features-unreachable",
+        CT + "--camera none.mp4 --out t.png --min-features 100000",
+        2,
+        "--min-features 100000 is more than the 2000 features an image keeps: give at most 2000",
+    ),
+    case(
         "capture-camera-no-device",
         CT + "--camera 7 --out t.png",
         1,

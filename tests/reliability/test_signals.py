@@ -321,3 +321,4 @@ def test_sigterm_ends_hbvs_routes_however_many_workers(tmp_path, workers):
     assert time.monotonic() - sent < EXIT_S
     assert proc.returncode == 128 + signal.SIGTERM, err
     assert _last_line(err).startswith("hbvs routes: interrupted by SIGTERM"), err
+    assert _last_line(err).endswith(" of 100 routes taught, none of the 100 repeats run"), err

@@ -113,6 +113,10 @@ def test_no_folder_a_file_no_route_file_or_broken_json_are_each_one_line(tmp_pat
         read_route(tmp_path / "f")
     with pytest.raises(InputError, match=r"no route\.json in it"):
         read_route(tmp_path)
+    (tmp_path / ROUTE_FILE).mkdir()
+    with pytest.raises(InputError, match=r"its route\.json is not a file: teach the route again"):
+        read_route(tmp_path)
+    (tmp_path / ROUTE_FILE).rmdir()
     (tmp_path / ROUTE_FILE).write_text("{not json")
     with pytest.raises(InputError, match="damaged"):
         read_route(tmp_path)

@@ -26,7 +26,7 @@ def add_parser(sub: Any) -> None:
         help="frames to let settle (default 5; a still image or a short video gives its last)",
     )
     ct.add_argument("--overwrite", action="store_true", help=FILE_OVERWRITE_HELP)
-    ct.set_defaults(func=run)
+    ct.set_defaults(func=run, usage_error=ct.error)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -38,6 +38,12 @@ def run(args: argparse.Namespace) -> int:
     from hbvs.sources.camera import open_live_camera
     from hbvs.vision.features import FeatureParams, detect
 
+    most = FeatureParams().max_features  # what detection keeps: a higher bar is never met
+    if args.min_features > most:
+        args.usage_error(
+            f"--min-features {args.min_features} is more than the {most} features an image "
+            f"keeps: give at most {most}"
+        )
     camera = Path(args.camera) if args.camera.strip() and "\0" not in args.camera else None
     output_file(  # before the camera opens: never the video or the folder being read
         args.out,

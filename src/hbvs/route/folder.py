@@ -327,6 +327,8 @@ def read_route(folder: Path | str, *, images: bool = True) -> Route:
     if not folder.is_dir():
         raise InputError(f"route {folder} is a file: a route is a folder made by hbvs teach")
     path = folder / ROUTE_FILE
+    if path.exists() and not path.is_file():
+        raise _fail(folder, f"its {ROUTE_FILE} is not a file: teach the route again")
     if not path.is_file():
         raise _fail(folder, f"no {ROUTE_FILE} in it: is it a route folder made by hbvs teach?")
     if path.stat().st_size > MAX_ROUTE_BYTES:

@@ -265,10 +265,19 @@ def run_study(
     summary. Each shape gets ``seeds`` routes, seeds ``first_seed`` on (a held-out set: seeds
     no setting was tuned on).
     """
-    from hbvs.studies.sweep_run import execute
+    from hbvs.runtime.shutdown import Signalled
+    from hbvs.studies.sweep_run import SweepInterrupted, execute
 
     teach_tasks, repeats = plan(base, out, shapes, seeds, faults, methods, first_seed)
-    taught = execute(teach_tasks, workers, scheduler, fn=run_teach)
+    try:
+        taught = execute(teach_tasks, workers, scheduler, fn=run_teach)
+    except SweepInterrupted as exc:  # the count of the study's runs, not of its teachings
+        planned = len(teach_tasks) * len(faults) * len(methods)
+        raise Signalled(
+            exc.signum,
+            f"{len(exc.rows)} of {len(teach_tasks)} routes taught, none of the {planned} "
+            "repeats run",
+        ) from None
     failed = [t["folder"] for t in taught if not t["converged"]]
     rows = execute(repeats(), workers, scheduler, fn=run_repeat)
     _write_runs(out / "runs.csv", rows)
