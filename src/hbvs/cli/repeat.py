@@ -143,35 +143,38 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary.as_dict(), indent=2))
     else:
-        st, d = summary.state, summary.as_dict()
-        fe = d["final_error"]
-        rmse, worst = st["cross_track_rmse_m"], st["cross_track_max_m"]
-        track = (
-            f"cross-track {rmse * 1000:.1f} mm RMS, {worst * 1000:.1f} mm at most"
-            if rmse is not None
-            else "no cross-track error measured"
-        )
-        verdict = "last key reached" if d["reached_target"] else "last key NOT reached"
-        ratio = st["repeat_over_teach"]
-        if d["reached_target"]:
-            pace = (
-                f"{ratio:.2f} x the teaching"
-                if ratio is not None
-                else "the teaching's time unknown"
-            )
-            print(f"repeated {st['keys']} keys in {summary.end_time_s:.1f} s ({pace}): {track}")
-        else:  # an interrupted or failed repeat did not repeat the route: no time ratio
-            switches = st.get("key_switches", 0)
-            print(
-                f"followed a route of {st['keys']} keys for {summary.end_time_s:.1f} s "
-                f"({switches} key switches) without reaching its last: {track}"
-            )
-        print(
-            f"ended {summary.stop_reason}: error {fe['position_m'] * 1000:.2f} mm, "
-            f"{fe['heading_deg']:.3f} deg: {verdict}"
-        )
-        print(f"run folder: {run_dir.path}")
+        print_repeat(summary, run_dir.path)
     return 0 if summary["reached_target"] else EXIT_NOT_REACHED
+
+
+def print_repeat(summary: Any, folder: Path) -> None:
+    """Say how a simulated repeat went: the route followed (with the time against the teaching
+    only when it reached the last key), how it ended, the run folder.
+    """
+    st, d = summary.state, summary.as_dict()
+    fe = d["final_error"]
+    rmse, worst = st["cross_track_rmse_m"], st["cross_track_max_m"]
+    track = (
+        f"cross-track {rmse * 1000:.1f} mm RMS, {worst * 1000:.1f} mm at most"
+        if rmse is not None
+        else "no cross-track error measured"
+    )
+    verdict = "last key reached" if d["reached_target"] else "last key NOT reached"
+    ratio = st["repeat_over_teach"]
+    if d["reached_target"]:
+        pace = f"{ratio:.2f} x the teaching" if ratio is not None else "the teaching's time unknown"
+        print(f"repeated {st['keys']} keys in {summary.end_time_s:.1f} s ({pace}): {track}")
+    else:  # an interrupted or failed repeat did not repeat the route: no time ratio
+        switches = st.get("key_switches", 0)
+        print(
+            f"followed a route of {st['keys']} keys for {summary.end_time_s:.1f} s "
+            f"({switches} key switches) without reaching its last: {track}"
+        )
+    print(
+        f"ended {summary.stop_reason}: error {fe['position_m'] * 1000:.2f} mm, "
+        f"{fe['heading_deg']:.3f} deg: {verdict}"
+    )
+    print(f"run folder: {folder}")
 
 
 def _route_with_images(route_dir: Path) -> Any:
