@@ -63,21 +63,6 @@ def format_validation_error(exc: ValidationError) -> str:
     return "invalid configuration: " + describe_validation_error(exc)
 
 
-def _check_tables(data: dict[str, Any], over: dict[str, Any], prefix: str, path: Any) -> None:
-    """Refuse a file whose value is not a table where a flag sets a key inside one (merging
-    would replace the bad value and hide it).
-    """
-    for key, value in over.items():
-        if isinstance(value, dict) and key in data:
-            if not isinstance(data[key], dict):
-                source = f" in {path}" if path is not None else ""
-                raise ConfigError(
-                    f"invalid configuration: {prefix}{key}: must be a table, got "
-                    f"{data[key]!r:.40}{source}"
-                )
-            _check_tables(data[key], value, f"{prefix}{key}.", path)
-
-
 def resolve_config(path: Path | None = None, overrides: dict[str, Any] | None = None) -> SimConfig:
     """Defaults, then the TOML file at ``path``, then ``overrides``; validated.
 
@@ -91,8 +76,7 @@ def resolve_config(path: Path | None = None, overrides: dict[str, Any] | None = 
         unknown or out of range.
     """
     data: dict[str, Any] = read_toml(path) if path is not None else {}
-    _check_tables(data, overrides or {}, "", path)
-    if path is not None and overrides:
+    if path is not None and overrides:  # before merging: an override would hide a bad value
         _validate(data, f" in {path}")
     return _validate(deep_merge(data, overrides or {}), f" in {path}" if path is not None else "")
 
