@@ -176,14 +176,21 @@ def test_a_setup_failure_leaves_no_run_folder(tmp_path, capsys):
 
 def test_a_full_standard_output_is_one_line_and_keeps_the_run(tmp_path):
     """``> /dev/full``: the summary cannot be printed; one line says so, the run folder stays."""
+    import os
     import subprocess
     import sys
 
     out = tmp_path / "run"
     argv = ["simulate", "--fidelity", "model", "--duration", "1", "--no-figures", "--out", str(out)]
+    # standard output block-buffered, as a user's is (PYTHONUNBUFFERED=1 hid a failing final flush)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
     with open("/dev/full", "w") as full:
         res = subprocess.run(
-            [sys.executable, "-m", "hbvs", *argv], stdout=full, stderr=subprocess.PIPE, text=True
+            [sys.executable, "-m", "hbvs", *argv],
+            stdout=full,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
         )
     assert res.returncode == 1, res.stderr
     lines = res.stderr.strip().splitlines()

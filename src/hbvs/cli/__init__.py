@@ -140,6 +140,8 @@ def _run_command(args: argparse.Namespace, name: str) -> int:
     with _warning_lines(), SignalGuard() as guard:
         try:
             code = int(args.func(args))
+            if sys.stdout is not None:  # a buffered summary that cannot be written fails here
+                sys.stdout.flush()
         except UsageError as exc:  # an option's value, found out of range after parsing
             _say(f"{name}: error: {exc} (see '{name} --help')")
             return 2
