@@ -214,6 +214,13 @@ def test_a_route_taught_from_a_bag_is_repeated_by_a_robot(tmp_path, capsys):
         assert robot.speed == (0, 0)
     summary = json.loads(capsys.readouterr().out)
     assert code == 0, summary
+    with (tmp_path / "run" / "log.csv").open() as f:
+        rows = [r for r in csv.DictReader(f) if r["ms_features"]]
+    # a full registration (homing) outlasts the period here: the latency the controller is
+    # told counts it (else it steers on images older than it thinks and swings about)
+    assert rows and all(
+        float(r["latency_ms"]) >= float(r["ms_features"]) + float(r["ms_matching"]) for r in rows
+    )
     last = read_route(route).keys[-1].pose  # in the route's frame: the start's
     error = relative_pose(compose(START, last), final)
     assert math.hypot(error.x, error.z) < 0.01 and abs(math.degrees(error.phi)) < 0.5

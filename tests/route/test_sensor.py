@@ -3,6 +3,8 @@ frame's age in the latency."""
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -14,8 +16,9 @@ from hbvs.route.sensor import Frame, RouteSensor
 class Counting:
     """Registers view ``j`` with ``inliers[j]`` inliers of 100 matches (0: no match)."""
 
-    def __init__(self, inliers):
+    def __init__(self, inliers, takes_s=0.0):
         self.inliers = inliers
+        self.takes_s = takes_s
         self.calls = []
         self.last_inliers = None
 
@@ -24,17 +27,23 @@ class Counting:
 
     def register(self, view, frame):
         self.calls.append(view)
+        time.sleep(self.takes_s)
         n = self.inliers[view]
         if not n:
             return Measurement.invalid(frame.t, "no match")
         return Measurement(t=frame.t, valid=True, H=np.eye(3), matches=100, inliers=n)
 
 
-def _sensor(inliers, prefer=None, age=0.0):
+def _sensor(inliers, prefer=None, age=None, takes_s=0.0):
+    """A route sensor of five keys; ``age``: its frames are live, that old when read (s)."""
     progress = RouteProgress(prefer_s=prefer)
-    registrar = Counting(inliers)
+    registrar = Counting(inliers, takes_s)
+
+    def grab(t):
+        return Frame(t, None, None, None if age is None else time.monotonic() - age)
+
     s_keys = [0.0, 0.5, 1.0, 1.5, 2.0]
-    sensor = RouteSensor(lambda t: Frame(t, None, None, age), registrar, range(5), progress, s_keys)
+    sensor = RouteSensor(grab, registrar, range(5), progress, s_keys)
     return sensor, registrar, progress
 
 
@@ -60,11 +69,17 @@ def test_without_a_clear_match_every_key_is_tried_and_the_best_chosen():
 
 
 def test_following_registers_the_key_ahead_only_and_a_live_frame_s_age_is_latency():
-    sensor, registrar, progress = _sensor([50, 50, 50, 50, 50], age=0.12)
+    """A live frame's latency is its age once registered: its wait before the loop read it and
+    the registration's own time (a full registration can outlast a period; the controller
+    must know, or it steers on images older than it thinks)."""
+    sensor, registrar, progress = _sensor([50, 50, 50, 50, 50], age=0.12, takes_s=0.1)
     progress.phase, progress.ahead = Phase.FOLLOW, 2
     m = sensor.sense(1.0).measurement
     assert registrar.calls == [2] and progress.measured == 2
-    assert m.latency_s == 0.12
+    assert 0.22 <= m.latency_s < 1.0
+    simulated, _, progress = _sensor([50, 50, 50, 50, 50], takes_s=0.01)
+    progress.phase, progress.ahead = Phase.FOLLOW, 2
+    assert simulated.sense(1.0).measurement.latency_s == 0.0  # lockstep: the loop's own delay
 
 
 def test_the_live_frames_are_counted_checked_and_a_slow_camera_said_once():

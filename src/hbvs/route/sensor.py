@@ -22,13 +22,13 @@ from hbvs.vision.tracking import make_estimator
 @dataclass(frozen=True)
 class Frame:
     """One camera frame: its time (s), image (8-bit grey, or ``None`` without images), in
-    simulation the true pose, and from a live camera its age when read (s).
+    simulation the true pose, and from a live camera when it arrived (``time.monotonic()``, s).
     """
 
     t: float
     image: np.ndarray | None = None
     truth: Pose | None = None
-    age_s: float = 0.0
+    received: float | None = None
 
 
 class LiveGrab:
@@ -54,10 +54,9 @@ class LiveGrab:
         return self.reader.frames
 
     def __call__(self, t: float) -> Frame:
-        """The latest frame at loop time ``t`` (s), with its age (s)."""
+        """The latest frame at loop time ``t`` (s), with when it arrived."""
         image, received = self.reader.read()
-        age = time.monotonic() - received if received else 0.0
-        return Frame(t, image, None, age)
+        return Frame(t, image, None, received or None)
 
 
 class FrameLike(Protocol):
@@ -179,8 +178,12 @@ class RouteSensor:
                 view = self.home
             measurement = self.registrar.register(view, frame)
             self.registrations += 1
-        if frame.age_s > 0:  # a live frame's age adds to the command's latency
-            measurement = measurement.with_latency(measurement.latency_s + frame.age_s)
+        if frame.received is not None:
+            # a live frame's age once registered (its wait, and the registrations' own time:
+            # a full registration takes longer than a period on a slow machine) is the command's
+            # latency
+            age = time.monotonic() - frame.received
+            measurement = measurement.with_latency(measurement.latency_s + age)
         return Sight(measurement, frame.image, None)
 
     def _search_order(self) -> list[int]:
