@@ -1,6 +1,8 @@
 """hbvs repeat on hardware in the loop: a route taught in simulation, repeated in real time by
-a simulated e-puck (its firmware on a pty, both protocols) through an MJPEG camera that shows
-the arena from the robot's pose; the robot ends stopped at the last key."""
+a simulated e-puck (its firmware on a pty, the ASCII protocol) through an MJPEG camera that
+shows the arena from the robot's pose; the robot ends stopped at the last key. The binary
+protocol repeats a route in real time in ``test_teach_robot.py`` (a route driven by hand with
+a turn); its bytes are in ``tests/robot/test_epuck.py``."""
 
 from __future__ import annotations
 
@@ -32,8 +34,7 @@ def route_l(tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("protocol", ["binary", "ascii"])
-def test_a_simulated_epuck_repeats_an_l_route_and_ends_stopped(route_l, tmp_path, capsys, protocol):
+def test_a_simulated_epuck_repeats_an_l_route_and_ends_stopped(route_l, tmp_path, capsys):
     route = read_route(route_l)
     config = resolve_config()
     renderer = Renderer(
@@ -54,7 +55,7 @@ def test_a_simulated_epuck_repeats_an_l_route_and_ends_stopped(route_l, tmp_path
                 "--robot",
                 f"epuck:{robot.port}",
                 "--protocol",
-                protocol,
+                "ascii",
                 "--camera",
                 cam.url,
                 "--rate",

@@ -227,36 +227,6 @@ def test_the_ros_environment_is_separate_from_hbvs(ros_python):
     assert Path(res.stdout.strip()) != Path(sys.prefix)
 
 
-def test_hbvs_repeats_a_route_on_a_ros2_robot_and_ends_stopped_at_its_last_key(
-    ros_python, tmp_path
-):
-    """An L route taught in simulation, repeated by a ROS 2 robot in the arena: its camera's
-    frames and camera_info over DDS, Twist commands back; the robot ends at the last key."""
-    from hbvs.cli import main
-    from hbvs.core.geometry import Pose
-    from hbvs.route.folder import read_route
-    from hbvs.route.geometry import relative_pose
-
-    route = tmp_path / "route"
-    assert main(["teach", "--shape", "l", "--no-figures", "--out", str(route)]) == 0
-    taught = read_route(route)
-    x, z, phi = taught.path_truth[0]
-    node = ["--start", f"{x},{z},{math.degrees(phi)}", "--scene", "arena", "--encoding", "mono8"]
-    node += LOCKSTEP
-    hbvs = ["repeat", str(route), "--robot", "ros2", "--camera", "ros2", "--rate", "5"]
-    hbvs += ["--json", "--out", str(tmp_path / "run")]
-    out = closed_loop(ros_python, tmp_path / "loop", node, hbvs)
-    assert out["code"] == 0, out["stderr"]
-    summary = json.loads(out["stdout"])
-    assert summary["stop_reason"] == "converged" and summary["key_switches"] >= 8
-    final = relative_pose(taught.keys[-1].truth, Pose(*out["node"]["final"]))
-    assert math.hypot(final.x, final.z) <= 0.01, final
-    assert abs(math.degrees(final.phi)) <= 0.5, final
-    commands = out["node"]["commands"]
-    assert commands[-1][1:] == [0.0, 0.0]  # the last command stopped it
-    assert "calibration" not in out["stderr"]  # the route's calibration is camera_info's
-
-
 # Real time, as deployed: the camera publishes at 10 Hz on the wall clock, best effort (the
 # sensor-data QoS), whatever hbvs does; the robot moves at the command it holds.
 REALTIME = ["--start", START, "--encoding", "bgra8", "--best-effort", "--fps", "10"]
@@ -277,9 +247,10 @@ def test_a_best_effort_640x480_camera_homes_in_real_time_over_large_data(
 
 
 def test_hbvs_repeats_a_route_in_real_time_over_best_effort_large_data(ros_python, tmp_path):
-    """The L route again, as deployed: the arena's camera at 10 Hz on the wall clock, best
-    effort, 640x480 over Fast DDS's LARGE_DATA transports; the robot ends at the last key,
-    stopped, and the frames were counted (published against received)."""
+    """An L route taught in simulation, repeated by a ROS 2 robot in the arena as deployed: its
+    camera's frames (640x480, 10 Hz on the wall clock, best effort over Fast DDS's LARGE_DATA
+    transports) and camera_info over DDS, Twist commands back; the robot passes every key, ends
+    at the last one, stopped, and the frames were counted (published against received)."""
     from hbvs.cli import main
     from hbvs.core.geometry import Pose
     from hbvs.route.folder import read_route
@@ -298,9 +269,11 @@ def test_hbvs_repeats_a_route_in_real_time_over_best_effort_large_data(ros_pytho
     assert out["code"] == 0, out["stderr"]
     summary = json.loads(out["stdout"])
     assert summary["stop_reason"] == "converged", summary["message"]
+    assert summary["key_switches"] >= len(taught.keys) - 2
     final = relative_pose(taught.keys[-1].truth, Pose(*out["node"]["final"]))
     assert math.hypot(final.x, final.z) <= 0.01 and abs(math.degrees(final.phi)) <= 0.5, final
     assert out["node"]["commands"][-1][1:] == [0.0, 0.0]  # the last command stopped it
+    assert "calibration" not in out["stderr"]  # the route's calibration is camera_info's
     frames = summary["camera_frames"]
     assert frames["received"] >= 0.5 * frames["published"] > 0, frames
 
