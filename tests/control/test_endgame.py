@@ -126,6 +126,42 @@ def test_a_corrective_turn_is_timed_like_a_drive():
     assert rate * 0.2 == pytest.approx(0.05) and end == pytest.approx(1.15)
 
 
+def test_a_move_below_the_wheels_slowest_rate_goes_at_that_rate_for_a_period():
+    """A slow loop (0.7 s) and a turn of a third of a step of both wheels: the exact rate
+    would round to no step a second, and the move would be counted as made while the robot
+    stood still (a real-time loop at 1.4 Hz spent a minute on such turns)."""
+    from hbvs.control.endgame import timed_turn
+
+    floor = 2 * EPUCK.heading_rad  # a step a second of both wheels, opposite ways
+    angle = floor / 3
+    rate, end = timed_turn(0.0, angle, EndgameParams(), Pacing(period_s=0.7), floor)
+    assert rate == pytest.approx(floor) and end == pytest.approx(0.35)
+    rate, _ = timed_turn(0.0, -angle, EndgameParams(), Pacing(period_s=0.7), floor)
+    assert rate == pytest.approx(-floor)
+    # above the floor over one period: the exact rate, as before
+    rate, _ = timed_turn(0.0, 2 * floor, EndgameParams(), Pacing(period_s=0.7), floor)
+    assert rate * 0.7 == pytest.approx(2 * floor)
+
+
+def test_on_a_loop_slower_than_a_step_a_second_the_shortest_move_sets_the_floors():
+    """At 1.4 Hz the slowest turn in place (a step a second of both wheels, opposite ways) held
+    for a period turns 0.19 deg: a residual of 0.083 deg is not worth a turn there, though it is
+    on a 10 Hz loop (a real-time loop at 1.4 Hz turned at it for a minute and moved nothing)."""
+    from hbvs.control.endgame import on_loop
+
+    assert on_loop(EPUCK, 0.1) == EPUCK and on_loop(EPUCK, 0.5) == EPUCK
+    slow = on_loop(EPUCK, 0.7)
+    assert math.degrees(slow.heading_rad) == pytest.approx(0.195, abs=1e-3)
+    assert slow.position_m == EPUCK.position_m  # a drive's slowest period is under a step
+    assert on_loop(EPUCK, 2.0).position_m == pytest.approx(2 * EPUCK.position_m)
+    residual = _settled((0.0, 0.0, math.radians(0.083)), 1e-7)
+    assert verdict(residual, EndgameParams(), on_loop(EPUCK, 0.1)) is Verdict.CREEP
+    assert verdict(residual, EndgameParams(), slow) is Verdict.DONE
+    endgame = Endgame(EndgameParams(), EPUCK, (0.005, math.radians(0.2)), 4.0, 3.0)
+    endgame.schedule(1.0, 0.7, 0.75)
+    assert math.degrees(endgame.tolerances()[2]) == pytest.approx(0.0975, abs=1e-3)
+
+
 def test_the_plans_of_a_shift_and_a_creep():
     p = EndgameParams()
     turn, back, turn_back, drive_in = shift_segments(0.002, 0.0005, p)

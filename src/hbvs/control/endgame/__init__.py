@@ -44,6 +44,7 @@ from hbvs.control.endgame.rule import (
     Settled,
     Verdict,
     floors,
+    on_loop,
     tolerances,
     verdict,
 )
@@ -61,6 +62,7 @@ __all__ = [
     "Verdict",
     "creep_segments",
     "floors",
+    "on_loop",
     "reverse_distance",
     "shift_plan",
     "shift_segments",

@@ -26,6 +26,7 @@ from hbvs.control.endgame.rule import (
     Settled,
     Verdict,
     floors,
+    on_loop,
     tolerances,
     verdict,
 )
@@ -141,6 +142,13 @@ class Endgame:
         lag = max(0, math.ceil(latency_s / period_s) - 1) if period_s > 0 else 0
         self.pacing = Pacing(pace, pace * self._k_phi, pace * self._w_max, period_s, lag)
 
+    @property
+    def moves_resolution(self) -> Resolution:
+        """The smallest pose change a corrective move makes on this loop (:func:`.rule.on_loop`):
+        a residual under half of it is not worth a move.
+        """
+        return on_loop(self.resolution, self.pacing.period_s)
+
     def start(self, moving: bool) -> None:
         """Begin a settle (skipping a few frames first if the robot was moving: more on a loop
         whose images are older than its period, see :meth:`schedule`).
@@ -153,9 +161,9 @@ class Endgame:
     def tolerances(self) -> tuple[float, float, float]:
         """The last settle's noise limit ``(x, z, phi)``, or the floors before any settle."""
         if self.settled is None:
-            position, heading = floors(self.params, self.resolution)
+            position, heading = floors(self.params, self.moves_resolution)
             return position, position, heading
-        return tolerances(self.settled, self.params, self.resolution)
+        return tolerances(self.settled, self.params, self.moves_resolution)
 
     def step(self, t: float, x: float, z: float, phi: float) -> Step:
         """The endgame's command for one valid pose estimate (metres, radians)."""
@@ -222,7 +230,7 @@ class Endgame:
         if len(self._window) < eg.settle_frames:
             return Step(0.0, 0.0, Move.SETTLE)
         self.settled = settled = Settled.of(self._window)
-        choice = verdict(settled, eg, self.resolution)
+        choice = verdict(settled, eg, self.moves_resolution)
         sx, sz, sphi = settled.mean
         beyond_caps = math.hypot(sx, sz) > self.caps[0] or abs(sphi) > self.caps[1]
         if choice is Verdict.DONE and beyond_caps:
@@ -264,7 +272,7 @@ class Endgame:
         """The correction still worth making once ``choice`` no longer helps."""
         if choice is not Verdict.LATERAL:
             return Verdict.DONE
-        _, tol_z, tol_phi = tolerances(settled, self.params, self.resolution)
+        _, tol_z, tol_phi = tolerances(settled, self.params, self.moves_resolution)
         _, z, phi = settled.mean
         return Verdict.CREEP if abs(z) > tol_z or abs(phi) > tol_phi else Verdict.DONE
 

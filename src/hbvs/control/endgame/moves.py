@@ -128,7 +128,10 @@ def timed_move(
     periods = max(1, math.ceil(size / (rate * period) - 1e-9))
     if size / (periods * period) < floor:
         periods = max(1, math.floor(size / (floor * period)))
-    return math.copysign(size / (periods * period), amount), t + (periods - 0.5) * period
+    # less than the floor even over a single period: the floor for that period (a slower rate
+    # would make no step at all, and the move would be counted as made)
+    rate = max(size / (periods * period), floor)
+    return math.copysign(rate, amount), t + (periods - 0.5) * period
 
 
 def timed_drive(

@@ -163,6 +163,27 @@ class Settled:
         return cls(tuple(median), tuple(se), len(a))  # type: ignore[arg-type]
 
 
+def on_loop(resolution: Resolution, period_s: float) -> Resolution:
+    """The smallest pose change one corrective move can make on a loop of this period.
+
+    A command holds for a whole period and the wheels' slowest rate is a step a second (a
+    drive: both wheels; a turn in place: both, opposite ways, twice ``heading_rad``), so on a
+    loop slower than that the shortest move is longer than the wheels' own step: at 1.4 Hz a
+    turn in place covers 0.7 steps of both wheels, 1.4 steps over the axle.
+
+    Parameters
+    ----------
+    resolution : Resolution
+        The wheels' own step.
+    period_s : float
+        The loop's period, seconds (0: not known yet).
+    """
+    return Resolution(
+        position_m=resolution.position_m * max(1.0, period_s),
+        heading_rad=max(resolution.heading_rad, 2.0 * resolution.heading_rad * period_s),
+    )
+
+
 def floors(params: EndgameParams, resolution: Resolution) -> tuple[float, float]:
     """Residuals never worth a move, whatever the noise: ``(position m, heading rad)``.
 
