@@ -38,7 +38,8 @@ def run(args: argparse.Namespace) -> int:
     from hbvs.sources.camera import open_live_camera
     from hbvs.vision.features import FeatureParams, detect
 
-    most = FeatureParams().max_features  # what detection keeps: a higher bar is never met
+    features = FeatureParams()
+    most = features.max_features  # what detection keeps: a higher bar is never met
     if args.min_features > most:
         args.usage_error(
             f"--min-features {args.min_features} is more than the {most} features an image "
@@ -68,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
         source.close()
     assert image is not None
     ended = f"; the source ended after {frames} frame(s)" if frames < args.skip + 1 else ""
-    n = len(detect(image, FeatureParams()))
+    n = len(detect(image, features))
     if n < args.min_features:
         raise InputError(
             f"refusing this target: {n} SIFT features, need {args.min_features}; point the camera "

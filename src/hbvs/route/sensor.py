@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -13,7 +12,7 @@ from hbvs.core.camera import Camera
 from hbvs.core.geometry import Pose
 from hbvs.core.measurement import Measurement
 from hbvs.route.progress import Phase, RouteProgress, choose_key
-from hbvs.runtime.sensor import FrameReader
+from hbvs.runtime.sensor import FrameReader, aged
 from hbvs.runtime.step import Sight
 from hbvs.vision.params import EstimatorParams
 from hbvs.vision.tracking import make_estimator
@@ -56,7 +55,7 @@ class LiveGrab:
     def __call__(self, t: float) -> Frame:
         """The latest frame at loop time ``t`` (s), with when it arrived."""
         image, received = self.reader.read()
-        return Frame(t, image, None, received or None)
+        return Frame(t, image, None, received)
 
 
 class FrameLike(Protocol):
@@ -178,13 +177,8 @@ class RouteSensor:
                 view = self.home
             measurement = self.registrar.register(view, frame)
             self.registrations += 1
-        if frame.received is not None:
-            # a live frame's age once registered (its wait, and the registrations' own time:
-            # a full registration takes longer than a period on a slow machine) is the command's
-            # latency
-            age = time.monotonic() - frame.received
-            measurement = measurement.with_latency(measurement.latency_s + age)
-        return Sight(measurement, frame.image, None)
+        # once registered: a full registration can take longer than a period
+        return Sight(aged(measurement, frame.received), frame.image, None)
 
     def _search_order(self) -> list[int]:
         """The keys in the order localising tries them: along the route at the start, by

@@ -136,6 +136,17 @@ class FrameReader:
         return image, received
 
 
+def aged(measurement: Measurement, received: float | None) -> Measurement:
+    """The measurement of a live frame with the frame's age now added to its latency: how long
+    it waited to be read and the estimate's own time (call it once the estimate is made).
+    ``received`` is when the frame arrived (``time.monotonic()`` seconds); ``None`` (a recorded
+    or simulated frame, as old as the loop says) leaves it as it is.
+    """
+    if received is None:
+        return measurement
+    return measurement.with_latency(measurement.latency_s + time.monotonic() - received)
+
+
 class CameraSensor:
     """A source and the estimator: the loop's sensor on real images.
 
@@ -186,11 +197,7 @@ class CameraSensor:
         waited = time.perf_counter() - t0
         estimate = self.last_estimate = self.estimator.estimate(image, t)
         m = estimate.measurement.with_timings(capture=waited)
-        # a live frame's age now: how long it waited for us, and the estimate's own time (a
-        # recorded frame is as old as the replay wants: none)
-        if received:
-            m = m.with_latency(time.monotonic() - received)
-        return Sight(m, image, estimate)
+        return Sight(aged(m, received), image, estimate)
 
     def camera_frames(self) -> dict | None:
         """The frames the source counted: published, received and lost (a ROS 2 camera), or
